@@ -1,0 +1,59 @@
+# smactl build: native firmware and Python bindings, Cortex-M4 build, tests and the main job
+# Copyright (C) 2026 smactl authors
+# SPDX-License-Identifier: MIT
+
+PYTHON ?= python3
+VENV := .venv
+VPY := $(VENV)/bin/python
+BUILD := build
+
+CSTD := -std=c11
+CWARN := -Wall -Wextra -Wconversion -Werror
+CORE_SRC := $(wildcard firmware/core/*.c)
+CORE_HDR := $(wildcard firmware/core/*.h)
+
+# Native build: every host object runs under UBSan and aborts on the first report.
+NATIVE_CFLAGS := $(CSTD) $(CWARN) -O2 -g -fPIC -fsanitize=undefined -fno-sanitize-recover=all
+NATIVE_DIR := $(BUILD)/native
+NATIVE_OBJ := $(patsubst firmware/core/%.c,$(NATIVE_DIR)/core/%.o,$(CORE_SRC))
+
+.PHONY: all run test firmware arm size lint clean bench check-generated
+all: firmware
+
+$(VENV)/.installed: pyproject.toml
+	test -x $(VPY) || $(PYTHON) -m venv $(VENV)
+	$(VPY) -m pip install --quiet --upgrade pip
+	$(VPY) -m pip install --quiet -e '.[test]'
+	touch $@
+
+$(NATIVE_DIR)/core/%.o: firmware/core/%.c $(CORE_HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(NATIVE_CFLAGS) -c $< -o $@
+
+$(NATIVE_DIR)/libsmacore.a: $(NATIVE_OBJ)
+	$(AR) rcs $@ $^
+
+# The Python extension (cffi API mode) that tests and the simulator load.
+NATIVE_EXT_STAMP := $(NATIVE_DIR)/.pyext
+$(NATIVE_EXT_STAMP): $(NATIVE_DIR)/libsmacore.a host/smactl/native_build.py $(CORE_HDR) $(VENV)/.installed
+	$(VPY) host/smactl/native_build.py
+	touch $@
+
+firmware: $(NATIVE_EXT_STAMP)
+
+include firmware/tools/arm.mk
+-include sim/sim.mk
+
+test: firmware $(SIM_TARGETS)
+	$(VPY) -m pytest -q tests
+
+run: firmware $(SIM_TARGETS)
+	$(VPY) -m smactl.cli experiment paper --out out/paper
+
+lint: $(VENV)/.installed
+	$(VPY) -m ruff check host tests firmware/tools benchmarks
+	cppcheck --quiet --error-exitcode=1 --enable=warning,performance,portability \
+	    --std=c11 --inline-suppr firmware
+
+clean:
+	rm -rf $(BUILD) out host/smactl/_native

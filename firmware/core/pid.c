@@ -1,0 +1,53 @@
+// PID per eq. (15) with clamped-integration anti-windup and a derivative filter
+// Copyright (C) 2026 smactl authors
+// SPDX-License-Identifier: MIT
+#include "pid.h"   // struct pid
+#include "gains.h" // gain_clamp
+
+void pid_init(struct pid *c, const struct pid_config *cfg)
+{
+    estimator_init(&c->est, &cfg->est);
+    c->kp = gain_clamp(cfg->kp, GAIN_RATE_MAX);
+    c->kd = gain_clamp(cfg->kd, GAIN_RATE_MAX);
+    // Ki [Q16.16] / rate -> Q0.31: one division, here.
+    int64_t ki = gain_clamp(cfg->ki, GAIN_RATE_MAX);
+    c->ki_dt = (q31_t)((ki * 32768 + CTRL_RATE_HZ / 2) / CTRL_RATE_HZ);
+    c->deriv_alpha = (cfg->deriv_alpha < 0) ? 0 : cfg->deriv_alpha;
+    c->limit.u_max = (cfg->limit.u_max < 0) ? 0 : cfg->limit.u_max;
+    c->limit.slew_max = (cfg->limit.slew_max < 0) ? 0 : cfg->limit.slew_max;
+    pid_reset(c, 0, 0);
+}
+
+void pid_reset(struct pid *c, q16_t angle, q16_t u)
+{
+    estimator_reset(&c->est, angle);
+    c->e_dot_filtered = 0;
+    c->integral = (int64_t)clamp_i32(u, 0, c->limit.u_max) << 31;
+    c->u_prev = u;
+    c->sig = (struct ctrl_signals){ .angle_filtered = angle, .u = u };
+}
+
+q16_t pid_step(struct pid *c, const struct traj_point *ref, q16_t angle)
+{
+    struct estimate m;
+    estimator_update(&c->est, angle, &m);
+    q16_t e = sub_sat(ref->angle, m.angle);
+    q16_t e_dot = sub_sat(ref->velocity, m.velocity);
+    c->e_dot_filtered = (c->deriv_alpha > 0)
+                            ? lpf1_step(c->e_dot_filtered, e_dot, c->deriv_alpha) : e_dot;
+
+    int pushes_up = (e > 0) && (c->u_prev >= c->limit.u_max);
+    int pushes_down = (e < 0) && (c->u_prev <= 0);
+    if (!pushes_up && !pushes_down) {
+        int64_t bound = (int64_t)c->limit.u_max << 31;
+        int64_t integral = c->integral + (int64_t)c->ki_dt * e;
+        c->integral = (integral > bound) ? bound : ((integral < -bound) ? -bound : integral);
+    }
+    int64_t sum = (int64_t)c->kp * e + (int64_t)c->kd * c->e_dot_filtered
+                  + rshift_round_i64(c->integral, 15u);
+    q16_t u = sat_i32(rshift_round_i64(sum, 16u));
+    u = output_limit_apply(&c->limit, u, c->u_prev);
+    c->u_prev = u;
+    signals_record(&c->sig, &m, e, c->e_dot_filtered, 0, 0, u);
+    return u;
+}

@@ -1,0 +1,43 @@
+// Hyperbolic-tangent sliding-mode control with time-delay estimation, eq. (14)
+// Copyright (C) 2026 smactl authors
+// SPDX-License-Identifier: MIT
+#ifndef SMACTL_TDESMC_H
+#define SMACTL_TDESMC_H
+
+#include "estimator.h" // struct estimator
+#include "signals.h"   // struct ctrl_signals
+#include "tde.h"       // struct tde
+#include "traj.h"      // struct traj_point
+
+struct tdesmc_config {
+    struct estimator_config est;
+    struct tde_config tde;
+    q16_t lambda1; // velocity bound of the surface [deg/s], 0..1000 (paper: 8)
+    q16_t lambda2; // reaching rate [1/s], 0..1000 (paper: 8)
+    q16_t k;       // tanh slope [1/deg], 0..100 (paper: 1)
+};
+
+struct tdesmc {
+    struct estimator est;
+    struct tde tde;
+    q16_t lambda1;
+    q16_t lambda2;
+    q16_t k;
+    q16_t lambda1_k;       // lambda1 * k [1/s], saturated at 32768
+    q16_t lambda1_lambda2; // [deg/s^2], saturated at 32768
+    struct ctrl_signals sig;
+};
+
+// Gains outside their ranges are clamped into them.
+void tdesmc_init(struct tdesmc *c, const struct tdesmc_config *cfg);
+
+// Bumpless start: the plant rests at angle [deg] under current u [A].
+void tdesmc_reset(struct tdesmc *c, q16_t angle, q16_t u);
+
+// One control period: reference point and measured angle [deg, Q16.16] in,
+// applied current [A, Q16.16] out, clamped to [0, u_max].
+// Scaling and Overflow: e, e-dot and s are Q16.16 and saturate; see
+// tde_desired_accel and tde_step for the rest.
+q16_t tdesmc_step(struct tdesmc *c, const struct traj_point *ref, q16_t angle);
+
+#endif // tdesmc.h
