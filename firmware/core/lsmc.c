@@ -8,10 +8,10 @@ void lsmc_init(struct lsmc *c, const struct lsmc_config *cfg)
 {
     estimator_init(&c->est, &cfg->est);
     tde_init(&c->tde, &cfg->tde, c->est.delay);
-    c->lambda = gain_clamp(cfg->lambda, GAIN_RATE_MAX);
+    c->lambda1 = gain_clamp(cfg->lambda1, GAIN_RATE_MAX);
     q16_t lambda2 = gain_clamp(cfg->lambda2, GAIN_RATE_MAX);
-    c->damping = add_sat(c->lambda, lambda2);
-    c->stiffness = mul_shift_sat(c->lambda, lambda2, 16u);
+    c->damping = add_sat(c->lambda1, lambda2);
+    c->stiffness = mul_shift_sat(c->lambda1, lambda2, 16u);
     lsmc_reset(c, 0, 0);
 }
 
@@ -31,7 +31,7 @@ q16_t lsmc_step(struct lsmc *c, const struct traj_point *ref, q16_t angle)
     q8_t v = tde_desired_accel(ref->accel, c->damping, e_dot, c->stiffness, e);
     q16_t u = tde_step(&c->tde, v, m.accel);
 
-    q16_t s = add_sat(e_dot, mul_shift_sat(c->lambda, e, 16u));
+    q16_t s = add_sat(e_dot, mul_shift_sat(c->lambda1, e, 16u));
     signals_record(&c->sig, &m, e, e_dot, s, c->tde.eta_hat, u);
     return u;
 }

@@ -9,21 +9,21 @@
 #include "tde.h"       // struct tde
 #include "traj.h"      // struct traj_point
 
-// s = e-dot + lambda e; reaching law s-dot + lambda2 s = 0, so
-// v = theta_d-ddot + (lambda + lambda2) e-dot + lambda lambda2 e.
+// s = e-dot + lambda1 e; reaching law s-dot + lambda2 s = 0, so
+// v = theta_d-ddot + (lambda1 + lambda2) e-dot + lambda1 lambda2 e.
 struct lsmc_config {
     struct estimator_config est;
     struct tde_config tde;
-    q16_t lambda;  // surface slope [1/s], 0..1000 (Fig. 2: 10)
+    q16_t lambda1; // surface slope [1/s], 0..1000 (Fig. 2: 10)
     q16_t lambda2; // reaching rate [1/s], 0..1000
 };
 
 struct lsmc {
     struct estimator est;
     struct tde tde;
-    q16_t lambda;
-    q16_t damping;   // lambda + lambda2 [1/s]
-    q16_t stiffness; // lambda * lambda2 [1/s^2], saturated at 32768
+    q16_t lambda1;
+    q16_t damping;   // lambda1 + lambda2 [1/s]
+    q16_t stiffness; // lambda1 * lambda2 [1/s^2], saturated at 32768
     struct ctrl_signals sig;
 };
 

@@ -51,7 +51,7 @@ void tdesmc_reset(struct tdesmc *c, q16_t angle, q16_t u);
 q16_t tdesmc_step(struct tdesmc *c, const struct traj_point *ref, q16_t angle);
 
 struct lsmc_config {
-    struct estimator_config est; struct tde_config tde; q16_t lambda; q16_t lambda2;
+    struct estimator_config est; struct tde_config tde; q16_t lambda1; q16_t lambda2;
 };
 struct lsmc { struct ctrl_signals sig; ...; };
 void lsmc_init(struct lsmc *c, const struct lsmc_config *cfg);
