@@ -43,11 +43,12 @@ firmware: $(NATIVE_EXT_STAMP)
 
 include firmware/tools/arm.mk
 -include sim/sim.mk
+-include firmware/app/app.mk
 
-test: firmware $(SIM_TARGETS)
+test: firmware $(SIM_TARGETS) $(APP_TARGETS)
 	$(VPY) -m pytest -q tests
 
-run: firmware $(SIM_TARGETS)
+run: firmware $(SIM_TARGETS) $(APP_TARGETS)
 	$(VPY) -m smactl.cli experiment paper --out out/paper
 
 lint: $(VENV)/.installed
