@@ -34,6 +34,10 @@ struct estimator {
     q31_t alpha;
     int32_t velocity_gain; // fs / n, Q16.16
     int32_t accel_gain;    // fs^2 / n^2, Q24.8
+    // The same gains negated (and doubled), so that each difference below is one
+    // multiply-accumulate chain (SMULL, SMLAL) without subtractions.
+    int32_t velocity_gain_neg;
+    int32_t accel_gain_neg2;
 };
 
 // Out-of-range fields are clamped into their documented ranges.
@@ -46,6 +50,31 @@ void estimator_reset(struct estimator *est, q16_t angle);
 // Scaling and Overflow: the filter runs in Q8.24, so |angle| must stay below
 // 128 deg (larger inputs saturate there). Velocity and acceleration saturate
 // to int32 in their formats (32768 deg/s, 8.4e6 deg/s^2).
-void estimator_update(struct estimator *est, q16_t angle, struct estimate *out);
+// Inline: it runs once per step of every law, and a call would cost the
+// Cortex-M4 a tenth of the step's instructions.
+static inline void estimator_update(struct estimator *est, q16_t angle, struct estimate *out)
+{
+    q24_t x = q24_from_q16(angle);
+    for (unsigned i = 0; i < est->order; i++) {
+        est->stage[i] = lpf1_step(est->stage[i], x, est->alpha);
+        x = est->stage[i];
+    }
+    unsigned mask = EST_HISTORY_LEN - 1u;
+    est->head = (uint8_t)((est->head + 1u) & mask);
+    est->history[est->head] = x;
+    q24_t x_n = est->history[((unsigned)est->head - est->delay) & mask];
+    q24_t x_2n = est->history[((unsigned)est->head - 2u * est->delay) & mask];
+
+    // Scaling: Q8.24 difference times Q16.16 gain is Q.40; >> 24 gives Q16.16.
+    // The differences are expanded into products of single samples: the same
+    // integer, but 32x32 multiplies instead of 33- and 34-bit operands.
+    int64_t d1 = (int64_t)x * est->velocity_gain + (int64_t)x_n * est->velocity_gain_neg;
+    out->velocity = sat_i32(rshift_round_i64(d1, 24u));
+    // Q8.24 second difference times Q24.8 gain is Q.32; >> 24 gives Q24.8.
+    int32_t ag = est->accel_gain;
+    int64_t d2 = (int64_t)x * ag + (int64_t)x_n * est->accel_gain_neg2 + (int64_t)x_2n * ag;
+    out->accel = sat_i32(rshift_round_i64(d2, 24u));
+    out->angle = q16_from_q24(x);
+}
 
 #endif // estimator.h

@@ -23,13 +23,14 @@ static const q31_t Q31_MAX = INT32_MAX;
 
 // Saturate a 64-bit intermediate to int32.
 // Scaling and Overflow: none; values outside int32 clamp to INT32_MIN/MAX.
+// Comparing the value with its own low word is one compare of the high word on
+// a 32-bit core, and a select (not a branch) keeps the result visibly 32-bit,
+// so that a later widening product stays one SMULL.
 static inline int32_t sat_i32(int64_t x)
 {
-    if (x > INT32_MAX)
-        return INT32_MAX;
-    if (x < INT32_MIN)
-        return INT32_MIN;
-    return (int32_t)x;
+    int32_t low = (int32_t)x; // GCC: modulo conversion, never a trap
+    int32_t rail = (int32_t)(x >> 63) ^ INT32_MAX;
+    return (low == x) ? low : rail;
 }
 
 // Arithmetic right shift of a 64-bit value by n (1..62), rounding half up.
@@ -50,14 +51,21 @@ static inline int32_t mul_shift_sat(int32_t a, int32_t b, unsigned shift)
 }
 
 // Saturating sum and difference of two int32 values of the same format.
+// On overflow the true result has a's sign, and (a >> 31) ^ INT32_MAX is the
+// rail of that sign; a select rather than a branch keeps the result visibly 32-bit,
+// so that later widening products stay single SMULL instructions.
 static inline int32_t add_sat(int32_t a, int32_t b)
 {
-    return sat_i32((int64_t)a + b);
+    int32_t sum;
+    int overflow = __builtin_add_overflow(a, b, &sum);
+    return overflow ? ((a >> 31) ^ INT32_MAX) : sum;
 }
 
 static inline int32_t sub_sat(int32_t a, int32_t b)
 {
-    return sat_i32((int64_t)a - b);
+    int32_t diff;
+    int overflow = __builtin_sub_overflow(a, b, &diff);
+    return overflow ? ((a >> 31) ^ INT32_MAX) : diff;
 }
 
 // Clamp x into [lo, hi]; requires lo <= hi.
@@ -76,25 +84,28 @@ static inline uint32_t abs_u32(int32_t x)
     return (x < 0) ? (0u - (uint32_t)x) : (uint32_t)x;
 }
 
-// Format conversions. Scaling and Overflow: widening shifts saturate,
-// narrowing shifts round half up and cannot overflow.
+// Format conversions. Scaling and Overflow: widening clamps to the Q8.24
+// range (|x| < 128) first, so the shift cannot overflow; narrowing rounds half
+// up without forming x + 128, so it cannot overflow either.
 static inline q24_t q24_from_q16(q16_t x)
 {
-    return sat_i32((int64_t)x * 256);
+    return clamp_i32(x, -(1 << 23), (1 << 23) - 1) * 256;
 }
 
 static inline q16_t q16_from_q24(q24_t x)
 {
-    return (q16_t)rshift_round_i64(x, 8u);
+    return (x >> 8) + ((x >> 7) & 1);
 }
 
-// First-order low-pass step y += alpha * (x - y), alpha in Q0.31 (0 < alpha <= 1).
-// Scaling and Overflow: x and y share any format; the difference is formed in
-// int64 so it cannot overflow, and the update is rounded once and saturated.
+// First-order low-pass step y += alpha * (x - y), alpha in Q0.31 (0 < alpha < 1).
+// Scaling and Overflow: x and y share any format. It is evaluated as the convex
+// combination ((1 - alpha) y + alpha x) in int64, which is the same integer
+// (y * 2^31 shifts out exactly), needs two multiply-accumulates instead of a
+// 33-bit difference times alpha, and lies between x and y, so it cannot overflow.
 static inline int32_t lpf1_step(int32_t y, int32_t x, q31_t alpha)
 {
-    int64_t diff = (int64_t)x - y;
-    return sat_i32((int64_t)y + rshift_round_i64(diff * alpha, 31u));
+    int64_t acc = (int64_t)y * (INT32_MAX - alpha + 1) + (int64_t)x * alpha;
+    return (int32_t)rshift_round_i64(acc, 31u);
 }
 
 #endif // fixmath.h

@@ -13,11 +13,13 @@ struct output_limit {
 };
 
 // Apply the slew limit relative to u_prev, then clamp to [0, u_max].
-// Scaling and Overflow: all Q16.16 [A]; the difference is formed saturated.
+// Scaling and Overflow: all Q16.16 [A]. u_prev is a previous output, in
+// [0, u_max], and init clamps u_max and slew_max to 2^30 (gains.h), so
+// u_prev +- slew_max cannot overflow.
 static inline q16_t output_limit_apply(const struct output_limit *lim, q16_t u, q16_t u_prev)
 {
     if (lim->slew_max > 0)
-        u = clamp_i32(u, sub_sat(u_prev, lim->slew_max), add_sat(u_prev, lim->slew_max));
+        u = clamp_i32(u, u_prev - lim->slew_max, u_prev + lim->slew_max);
     return clamp_i32(u, 0, lim->u_max);
 }
 

@@ -2,7 +2,7 @@
 // Copyright (C) 2026 smactl authors
 // SPDX-License-Identifier: MIT
 #include "pid.h"   // struct pid
-#include "gains.h" // gain_clamp
+#include "gains.h" // gain_clamp, output_limit_clamp
 
 void pid_init(struct pid *c, const struct pid_config *cfg)
 {
@@ -13,8 +13,7 @@ void pid_init(struct pid *c, const struct pid_config *cfg)
     int64_t ki = gain_clamp(cfg->ki, GAIN_RATE_MAX);
     c->ki_dt = (q31_t)((ki * 32768 + CTRL_RATE_HZ / 2) / CTRL_RATE_HZ);
     c->deriv_alpha = (cfg->deriv_alpha < 0) ? 0 : cfg->deriv_alpha;
-    c->limit.u_max = (cfg->limit.u_max < 0) ? 0 : cfg->limit.u_max;
-    c->limit.slew_max = (cfg->limit.slew_max < 0) ? 0 : cfg->limit.slew_max;
+    c->limit = output_limit_clamp(cfg->limit);
     pid_reset(c, 0, 0);
 }
 

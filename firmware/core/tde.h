@@ -10,14 +10,19 @@
 
 enum { TDE_HISTORY_LEN = 16 }; // power of two above EST_MAX_DELAY
 
+// m-bar is limited to MBAR_MAX_Q31 (2^-9 = 0.00195 A/(deg/s^2), twice the paper's
+// 0.001): the step then holds it as, whose products with a Q24.8
+// acceleration land in Q16.16 after exactly 32 bits of shift and cannot overflow.
+static const q31_t MBAR_MAX_Q31 = (1 << 22) - 1;
+
 struct tde_config {
-    q31_t mbar;         // m-bar [A/(deg/s^2)], Q0.31 (paper: 0.001)
+    q31_t mbar;         // m-bar [A/(deg/s^2)], Q0.31, 0..MBAR_MAX_Q31 (paper: 0.001)
     q31_t eta_alpha;    // low-pass coefficient on eta-hat, Q0.31; 0 = no filter (paper)
     struct output_limit limit;
 };
 
 struct tde {
-    q31_t mbar;
+    int32_t mbar_q40;   // m-bar * 2^40
     q31_t eta_alpha;
     struct output_limit limit;
     uint8_t delay;                // n, equal to the estimator's
@@ -31,12 +36,6 @@ void tde_init(struct tde *tde, const struct tde_config *cfg, uint8_t delay);
 // Start from a steady state in which u [A] holds the plant still: eta-hat = u.
 void tde_reset(struct tde *tde, q16_t u);
 
-// u = mbar * v + eta_hat, eta_hat = u(t - nL) - mbar * accel(t - nL), with the
-// optional filter on eta_hat, then the output limit. The applied (clamped) u is
-// what enters the history, which is the TDE's anti-windup.
-// Scaling and Overflow: v and accel in Q24.8 [deg/s^2]; their Q0.31 products
-// with mbar are Q.39, rounded once to Q16.16 and saturated. Returns Q16.16 [A].
-q16_t tde_step(struct tde *tde, q8_t v, q8_t accel_delayed);
 
 // The desired acceleration of eq. (10): v = accel_ref + damping * e_dot + stiffness * shape,
 // with shape = tanh(k e) for the tanh surface and shape = e for the linear one.
@@ -50,6 +49,35 @@ static inline q8_t tde_desired_accel(q8_t accel_ref, q16_t damping, q16_t e_dot,
     int64_t sum = (int64_t)accel_ref * (1 << 24) + (int64_t)damping * e_dot
                   + (int64_t)stiffness * shape;
     return sat_i32(rshift_round_i64(sum, 24u));
+}
+
+// m-bar times a Q24.8 acceleration, rounded to Q16.16 [A]. The 32-bit
+// shift with rounding is a single SMMULR on the Cortex-M4.
+static inline q16_t mbar_times_accel(int32_t mbar_q40, q8_t accel)
+{
+    return (q16_t)(((int64_t)mbar_q40 * accel + ((int64_t)1 << 31)) >> 32);
+}
+
+// u = mbar * v + eta_hat, eta_hat = u(t - nL) - mbar * accel(t - nL), with the
+// optional filter on eta_hat, then the output limit. The applied (clamped) u is
+// what enters the history, which is the TDE's anti-windup.
+// Scaling and Overflow: v and accel in Q24.8 [deg/s^2]; their products with
+// m-bar are Q.48, rounded once to Q16.16 by a 32-bit shift; they are
+// below 2^30 in magnitude, so no saturation is needed. Returns Q16.16 [A].
+// Inline for the same reason as estimator_update.
+static inline q16_t tde_step(struct tde *tde, q8_t v, q8_t accel_delayed)
+{
+    unsigned mask = TDE_HISTORY_LEN - 1u;
+    q16_t mbar_v = mbar_times_accel(tde->mbar_q40, v);
+    q16_t u_delayed = tde->applied[((unsigned)tde->head + 1u - tde->delay) & mask];
+    // u_delayed is in [0, 2^30] and the product below 2^30: no overflow.
+    q16_t eta = u_delayed - mbar_times_accel(tde->mbar_q40, accel_delayed);
+    tde->eta_hat = (tde->eta_alpha > 0) ? lpf1_step(tde->eta_hat, eta, tde->eta_alpha) : eta;
+    q16_t u = add_sat(mbar_v, tde->eta_hat);
+    u = output_limit_apply(&tde->limit, u, tde->applied[tde->head]);
+    tde->head = (uint8_t)((tde->head + 1u) & mask);
+    tde->applied[tde->head] = u;
+    return u;
 }
 
 #endif // tde.h

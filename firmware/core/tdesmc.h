@@ -23,7 +23,7 @@ struct tdesmc {
     q16_t lambda1;
     q16_t lambda2;
     q16_t k;
-    q16_t lambda1_k;       // lambda1 * k [1/s], saturated at 32768
+    q16_t lambda1_k;       // lambda1 * k [1/s], at most 2^30 (16384)
     q16_t lambda1_lambda2; // [deg/s^2], saturated at 32768
     struct ctrl_signals sig;
 };

@@ -18,7 +18,7 @@ from callgraph import Program, reach, read_program
 
 STEP_FUNCTIONS = [
     "tdesmc_step", "lsmc_step", "pid_step", "traj_eval", "traj_seq_eval",
-    "estimator_update", "tde_step", "tanh_q16", "sech2_q16",
+    "tanh_q16", "sech2_q16",
 ]
 
 SOFT_FLOAT = re.compile(r"^__aeabi_([fd]|u?[il]2[fd])|^__\w*[sd]f\d?$")

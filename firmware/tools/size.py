@@ -168,10 +168,9 @@ def measure_laws(bench_elf: str, objdump: str) -> dict:
             costs[law].append(cost)
         target.call("bench_next")
     lut = {}
-    for function in ("tanh_q16", "sech2_q16"):
-        trace: list = []
-        target.call(function, LUT_PROBE_Q16, trace=trace)
-        lut[function] = len(trace)
+    trace: list = []
+    target.call("tanh_q16", LUT_PROBE_Q16, trace=trace)
+    lut["tanh_q16"] = len(trace)
     return {
         "step_instructions": {law: c[0].instructions for law, c in costs.items()},
         "step_instructions_range": {

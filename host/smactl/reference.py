@@ -15,6 +15,8 @@ from collections import deque
 
 from smactl.core import Q16, Q31, RATE_HZ, Law
 
+MBAR_MAX_Q31 = (1 << 22) - 1  # firmware/core/tde.h: m-bar is at most 2^-9
+
 
 class Estimator:
     """Cascaded first-order prefilter, then differences spaced n samples apart."""
@@ -58,7 +60,7 @@ class _TdeLaw:
     def __init__(self, law: Law):
         cfg = law.cfg
         self.est = _estimator_of(law)
-        self.mbar = cfg.tde.mbar / Q31
+        self.mbar = min(max(cfg.tde.mbar, 0), MBAR_MAX_Q31) / Q31
         self.eta_alpha = cfg.tde.eta_alpha / Q31
         self.u_max = cfg.tde.limit.u_max / Q16
         self.slew = cfg.tde.limit.slew_max / Q16

@@ -2,6 +2,7 @@
 // Copyright (C) 2026 smactl authors
 // SPDX-License-Identifier: MIT
 #include "law_configs.h" // TDESMC_PAPER, TDESMC_FILTERED, LSMC_FIG2, PID_PSO
+#include "lut.h"         // tanh_q16, counted on its own by size.py
 #include "traj.h"        // traj_seq_paper, traj_seq_eval
 
 // size.py finds these by symbol name, calls bench_prepare and bench_next, counts
@@ -14,6 +15,7 @@ struct lsmc bench_lsmc;
 struct pid bench_pid;
 struct traj_point bench_ref;
 q16_t bench_angle;
+
 
 void bench_prepare(void);
 void bench_next(void);
@@ -51,6 +53,8 @@ static int step_all(void)
 // delay lines and filters hold the moving trajectory.
 __attribute__((noinline)) void bench_prepare(void)
 {
+    // tanh(0) = 0: this only keeps tanh_q16 linked for its own count.
+    bench_angle = tanh_q16(0);
     traj_seq_paper(&bench_seq, TRAJ_MID);
     bench_tick = START_TICK;
     bench_next();
