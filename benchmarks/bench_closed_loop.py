@@ -1,0 +1,64 @@
+"""Speed of the simulated rig: plant ns per sub-step and closed-loop real-time ratio.
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+"""
+
+import os
+import time
+
+# numpy's OpenBLAS threads spin on this 2-core machine and steal the loop's core.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np
+from smactl import closed_loop
+from smactl._native._smaplant import ffi, lib
+from smactl.plant import Plant, RigParams
+
+REPEATS = 5
+
+
+def best_of(fn) -> float:
+    best = float("inf")
+    for _ in range(REPEATS):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def plant_ns_per_substep(params: RigParams) -> float:
+    plant = Plant(params)
+    ticks = 200_000
+    current = 1.25 + 0.25 * np.sin(np.arange(ticks) * 2 * np.pi / 4000)
+
+    def go():
+        plant.set_equilibrium(20.0)
+        plant.run(current)
+
+    return best_of(go) / (ticks * plant.substeps) * 1e9
+
+
+def loop_ns_per_tick(law: str, params: RigParams) -> float:
+    """loop_run alone, no per-tick arrays: what one closed loop costs in C."""
+    cfg = ffi.new("struct loop_config *")
+    cfg.law = closed_loop.LAWS[law]
+    closed_loop._fill_law(cfg, law, closed_loop.DEFAULT_GAINS[law], params)
+    lib.traj_seq_paper(ffi.addressof(cfg.traj), closed_loop.PAPER_SPEEDS["low"])
+    cfg.ticks = lib.traj_seq_ticks(ffi.addressof(cfg.traj))
+    cfg.load_change_tick = closed_loop.NO_LOAD_CHANGE
+    trace = ffi.new("struct loop_trace *")
+    plant_c, rig_c = params.plant_struct(), params.rig_struct()
+    return best_of(lambda: lib.loop_run(cfg, plant_c, rig_c, trace)) / cfg.ticks * 1e9
+
+
+def main() -> None:
+    params = RigParams.from_file()
+    print(f"plant: {plant_ns_per_substep(params):.1f} ns per 0.1 ms sub-step")
+    for law in ("pid", "tdesmc", "lsmc"):
+        ns = loop_ns_per_tick(law, params)
+        print(f"closed loop {law:6s}: {ns:6.1f} ns per 1 ms tick, {1e6 / ns:7.0f} x real time")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,142 @@
+"""Closed-loop runs of the firmware laws against the simulated rig, in lockstep in C.
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from smactl._native._smaplant import ffi, lib
+from smactl.plant import CTRL_RATE_HZ, RigParams, lpf_alpha
+
+Q16 = 65536
+Q31 = 2**31
+NO_LOAD_CHANGE = 0xFFFFFFFF
+LAWS = {"pid": lib.LOOP_PID, "tdesmc": lib.LOOP_TDESMC, "lsmc": lib.LOOP_LSMC}
+PAPER_SPEEDS = {"low": 0, "mid": 1, "high": 2}
+
+# The paper's PSO-PID gains read as volts per degree, times the 0.4 A/V converter.
+PAPER_PID = {"kp": 9.92 * 0.4, "ki": 0.3947 * 0.4, "kd": 0.3987 * 0.4,
+             "prefilter_order": 1, "delay": 1, "deriv_cutoff": 20.0}
+# The paper's TDE-HTSMC settings with the measurement chain this rig needs.
+PAPER_TDESMC = {"lambda1": 8.0, "lambda2": 8.0, "k": 1.0, "mbar": 0.001,
+                "prefilter_order": 2, "prefilter_cutoff": 15.0, "delay": 8,
+                "eta_cutoff": 5.0}
+DEFAULT_GAINS = {"pid": PAPER_PID, "tdesmc": PAPER_TDESMC,
+                 "lsmc": {**PAPER_TDESMC, "lambda1": 10.0}}
+
+
+def _q16(x: float) -> int:
+    return round(x * Q16)
+
+
+def _q31(x: float) -> int:
+    return min(round(x * Q31), Q31 - 1)
+
+
+def _alpha_or_zero(cutoff_hz: float | None) -> int:
+    return _q31(lpf_alpha(cutoff_hz)) if cutoff_hz else 0
+
+
+def _fill_common(cfg, gains: Mapping[str, float], params: RigParams) -> None:
+    est = cfg.est
+    est.prefilter_order = int(gains.get("prefilter_order", 1))
+    est.prefilter_alpha = _q31(lpf_alpha(gains.get("prefilter_cutoff",
+                                                   params.sensor["lpf_cutoff"])))
+    est.delay = int(gains.get("delay", 1))
+
+
+def _fill_limit(limit, gains: Mapping[str, float], params: RigParams) -> None:
+    limit.u_max = _q16(gains.get("u_max", params.rig["vi_max"]))
+    limit.slew_max = _q16(gains.get("slew_max", 0.0))
+
+
+def _fill_law(cfg, law: str, gains: Mapping[str, float], params: RigParams) -> None:
+    if law == "pid":
+        c = cfg.pid
+        _fill_common(c, gains, params)
+        c.kp, c.ki, c.kd = (_q16(gains[k]) for k in ("kp", "ki", "kd"))
+        c.deriv_alpha = _alpha_or_zero(gains.get("deriv_cutoff"))
+        _fill_limit(c.limit, gains, params)
+        return
+    c = cfg.tdesmc if law == "tdesmc" else cfg.lsmc
+    _fill_common(c, gains, params)
+    c.tde.mbar = _q31(gains["mbar"])
+    c.tde.eta_alpha = _alpha_or_zero(gains.get("eta_cutoff"))
+    _fill_limit(c.tde.limit, gains, params)
+    c.lambda1 = _q16(gains["lambda1"])
+    c.lambda2 = _q16(gains["lambda2"])
+    if law == "tdesmc":
+        c.k = _q16(gains["k"])
+
+
+def _fill_trajectory(seq, trajectory: str | Sequence[tuple[float, float, float]]) -> None:
+    """A paper preset name, or moves (from_deg, to_deg, seconds) played back to back."""
+    if isinstance(trajectory, str):
+        lib.traj_seq_paper(seq, PAPER_SPEEDS[trajectory])
+        return
+    if not 1 <= len(trajectory) <= 8:
+        raise ValueError("a trajectory has 1 to 8 moves")
+    for i, (start, end, seconds) in enumerate(trajectory):
+        lib.traj_move_quintic(ffi.addressof(seq.moves[i]), _q16(start), _q16(end),
+                              round(seconds * CTRL_RATE_HZ))
+    seq.count = len(trajectory)
+
+
+def run(law: str = "tdesmc", gains: Mapping[str, float] | None = None,
+        trajectory: str | Sequence[tuple[float, float, float]] = "mid", seed: int = 1,
+        load_change_tick: int | None = None, load_after: float | None = None,
+        params: RigParams | None = None, ticks: int | None = None,
+        settle_s: float = 3.0) -> dict[str, np.ndarray | float]:
+    """Run one closed loop and return per-tick arrays plus error statistics.
+
+    gains override DEFAULT_GAINS[law] entry by entry (units: deg, s, A, Hz cutoffs).
+    The load after load_change_tick defaults to the file's +118 % of the nominal load.
+    Errors are theta_d minus the true simulated angle (rms, max) and minus the
+    measured angle (rms_meas, max_meas), over the recorded ticks.
+    """
+    if law not in LAWS:
+        raise ValueError(f"law must be one of {sorted(LAWS)}")
+    params = params or RigParams.from_file()
+    gains = {**DEFAULT_GAINS[law], **(gains or {})}
+    cfg = ffi.new("struct loop_config *")
+    cfg.law = LAWS[law]
+    _fill_law(cfg, law, gains, params)
+    _fill_trajectory(ffi.addressof(cfg.traj), trajectory)
+    n = int(ticks if ticks is not None else lib.traj_seq_ticks(ffi.addressof(cfg.traj)))
+    cfg.ticks = n
+    cfg.settle_ticks = round(settle_s * CTRL_RATE_HZ)
+    cfg.load_change_tick = NO_LOAD_CHANGE if load_change_tick is None else load_change_tick
+    nominal = params.plant["load"]
+    cfg.load_after = (load_after if load_after is not None
+                      else nominal * (1.0 + params.experiment["load_increase"]))
+
+    doubles = ("theta_ref", "theta_true", "theta_meas", "current", "temperature", "xi")
+    out: dict[str, np.ndarray | float] = {k: np.empty(n) for k in doubles}
+    out["u_q16"] = np.empty(n, dtype=np.int32)
+    out["dac_code"] = np.empty(n, dtype=np.int32)
+    trace = ffi.new("struct loop_trace *")
+    for k in doubles:
+        setattr(trace, k, ffi.from_buffer("double[]", out[k]))
+    trace.u = ffi.from_buffer("int32_t[]", out["u_q16"])
+    trace.dac_code = ffi.from_buffer("int32_t[]", out["dac_code"])
+    rc = lib.loop_run(cfg, params.plant_struct(), params.rig_struct(seed), trace)
+    if rc == -2:
+        raise ValueError("the trajectory starts outside the stroke")
+    if rc != 0:
+        raise ValueError("plant or rig parameters out of range")
+
+    out["t"] = np.arange(n) / CTRL_RATE_HZ
+    out["u"] = out["u_q16"] / Q16
+    error = out["theta_ref"] - out["theta_true"]
+    error_meas = out["theta_ref"] - out["theta_meas"]
+    out["error"] = error
+    out["rms"] = float(np.sqrt(np.mean(error**2)))
+    out["max"] = float(np.max(np.abs(error)))
+    out["rms_meas"] = float(np.sqrt(np.mean(error_meas**2)))
+    out["max_meas"] = float(np.max(np.abs(error_meas)))
+    return out

@@ -1,0 +1,156 @@
+"""Build smactl._native._smaplant, the cffi binding of the simulated rig (run by make).
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+"""
+
+import pathlib
+import sys
+
+import cffi
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SIM = ROOT / "sim"
+CORE = ROOT / "firmware" / "core"
+OUT = ROOT / "host" / "smactl" / "_native"
+
+# Structs the host fills are declared in full; "...;" lets the compiler place the rest.
+CDEF = """
+typedef int32_t q16_t; typedef int32_t q8_t; typedef int32_t q31_t;
+
+struct plant_params {
+    double wire_diameter; double wire_rest_length; double wire_length_at_x0;
+    double density; double specific_heat; double latent_heat;
+    double resistance_martensite; double resistance_austenite;
+    double convection; double ambient;
+    double austenite_mid; double martensite_mid; double austenite_spread;
+    double martensite_spread; double stress_slope; double reversal_band;
+    double modulus_austenite; double modulus_martensite; double transformation_strain;
+    double bias_preload; double bias_stiffness; double load;
+    double mass; double damping; double coulomb_friction; double static_friction;
+    double x_min; double x_max; double pulley_radius; double theta0;
+    double substep; uint32_t substeps_per_tick;
+};
+struct plant_state {
+    double temperature; double xi; double x; double v; double envelope;
+    double branch_scale; double envelope_l; double latent_factor; int32_t branch;
+};
+struct plant { struct plant_state s; ...; };
+int plant_init(struct plant *pl, const struct plant_params *params);
+void plant_reset(struct plant *pl);
+double plant_set_equilibrium(struct plant *pl, double theta_deg);
+void plant_set_load(struct plant *pl, double load);
+void plant_tick(struct plant *pl, const double *current);
+double plant_angle(const struct plant *pl);
+double plant_wire_force(const struct plant *pl);
+double plant_effective_temperature(const struct plant *pl);
+double plant_logistic(const struct plant *pl, double u);
+void plant_run_hold(struct plant *pl, const double *current, size_t n,
+                    double *theta, double *temperature, double *xi);
+
+struct rig_params {
+    int32_t dac_zero_code; int32_t dac_max_code; double dac_full_scale;
+    double vi_gain; double vi_max; double vi_lag; uint32_t delay_ticks;
+    double adc_lsb; int32_t adc_zero_code; int32_t adc_max_code;
+    double noise_rms; uint64_t seed;
+};
+struct rig { double current; ...; };
+int rig_init(struct rig *r, const struct rig_params *params, double substep, uint32_t substeps);
+void rig_reset(struct rig *r, double current);
+int32_t rig_dac_code(const struct rig *r, q16_t current);
+double rig_dac_volts(const struct rig *r, int32_t code);
+double rig_code_current(const struct rig *r, int32_t code);
+double rig_drive(struct rig *r, int32_t code, double *current);
+int32_t rig_sample(struct rig *r, double theta_deg);
+q16_t rig_angle_q16(const struct rig *r, int32_t code);
+double rig_normal(struct rig *r);
+void rig_sample_batch(struct rig *r, const double *theta, size_t n, int32_t *code);
+
+struct traj_point { q16_t angle; q16_t velocity; q8_t accel; };
+struct traj_move { q16_t from; q16_t delta; uint32_t ticks; ...; };
+struct traj_seq { struct traj_move moves[8]; uint8_t count; };
+void traj_move_quintic(struct traj_move *m, q16_t from, q16_t to, uint32_t ticks);
+void traj_move_hold(struct traj_move *m, q16_t at, uint32_t ticks);
+void traj_seq_paper(struct traj_seq *seq, int speed);
+uint32_t traj_seq_ticks(const struct traj_seq *seq);
+
+struct estimator_config { uint8_t prefilter_order; q31_t prefilter_alpha; uint8_t delay; };
+struct output_limit { q16_t u_max; q16_t slew_max; };
+struct tde_config { q31_t mbar; q31_t eta_alpha; struct output_limit limit; };
+struct pid_config {
+    struct estimator_config est; q16_t kp; q16_t ki; q16_t kd; q31_t deriv_alpha;
+    struct output_limit limit;
+};
+struct tdesmc_config {
+    struct estimator_config est; struct tde_config tde; q16_t lambda1; q16_t lambda2; q16_t k;
+};
+struct lsmc_config {
+    struct estimator_config est; struct tde_config tde; q16_t lambda1; q16_t lambda2;
+};
+
+enum loop_law { LOOP_PID = 0, LOOP_TDESMC = 1, LOOP_LSMC = 2 };
+struct loop_config {
+    enum loop_law law; struct pid_config pid; struct tdesmc_config tdesmc;
+    struct lsmc_config lsmc; struct traj_seq traj; uint32_t ticks; uint32_t settle_ticks;
+    uint32_t load_change_tick; double load_after;
+};
+struct loop_trace {
+    double *theta_ref; double *theta_true; double *theta_meas; double *current;
+    double *temperature; double *xi; int32_t *u; int32_t *dac_code;
+};
+int loop_run(const struct loop_config *cfg, const struct plant_params *plant_params,
+             const struct rig_params *rig_params, const struct loop_trace *out);
+"""
+
+# Batch helpers so that long open-loop runs cross the FFI once per array.
+SOURCE = """
+#include <stddef.h>
+#include "loop.h"
+void plant_run_hold(struct plant *pl, const double *current, size_t n,
+                    double *theta, double *temperature, double *xi)
+{
+    double sub[PLANT_MAX_SUBSTEPS];
+    for (size_t k = 0; k < n; k++) {
+        for (uint32_t s = 0; s < pl->p.substeps_per_tick; s++)
+            sub[s] = current[k];
+        plant_tick(pl, sub);
+        theta[k] = plant_angle(pl);
+        temperature[k] = pl->s.temperature;
+        xi[k] = pl->s.xi;
+    }
+}
+void rig_sample_batch(struct rig *r, const double *theta, size_t n, int32_t *code)
+{ for (size_t k = 0; k < n; k++) code[k] = rig_sample(r, theta[k]); }
+"""
+
+
+def main() -> None:
+    build = ROOT / "build"
+    libs = [build / "sim" / "libsmasim.a", build / "native" / "libsmacore.a"]
+    for lib in libs:
+        if not lib.exists():
+            sys.exit(f"missing {lib}: run make")
+    ffi = cffi.FFI()
+    ffi.cdef(CDEF)
+    ffi.set_source(
+        "smactl._native._smaplant",
+        SOURCE,
+        include_dirs=[str(SIM), str(CORE)],
+        extra_objects=[str(lib) for lib in libs],
+        extra_compile_args=["-std=c11", "-O2"],
+        # The firmware core is built under UBSan, so its runtime must be linked.
+        extra_link_args=["-fsanitize=undefined"],
+        libraries=["m"],
+    )
+    OUT.mkdir(exist_ok=True)
+    init = OUT / "__init__.py"
+    if not init.exists():
+        init.write_text('"""Generated by native_build.py; do not edit."""\n')
+    tmp = build / "sim" / "cffi"
+    ffi.compile(tmpdir=str(tmp), verbose=False)
+    for path in sorted((tmp / "smactl" / "_native").glob("_smaplant*")):
+        (OUT / path.name).write_bytes(path.read_bytes())
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,278 @@
+// Bias-spring SMA actuator physics: heat balance, hysteretic kinetics, wire mechanics
+// Copyright (C) 2026 smactl authors
+// SPDX-License-Identifier: MIT
+#include "plant.h" // struct plant
+#include <math.h>  // exp, log, sqrt, fabs, copysign
+
+static const double PI = 3.14159265358979323846;
+
+// Logistic L(u) = 1 / (1 + e^u) at table position pos = (u + range) * per_unit.
+// Beyond the table it holds the end values (|u| > 24: a fraction below 4e-11).
+static inline double logistic_at(const struct plant_derived *d, double pos)
+{
+    const double last = 2.0 * PLANT_LOGISTIC_RANGE * PLANT_LOGISTIC_PER_UNIT;
+    if (pos <= 0.0)
+        return d->logistic[0];
+    if (pos >= last)
+        return d->logistic[(int)last];
+    int i = (int)pos;
+    double frac = pos - i;
+    return d->logistic[i] + frac * (d->logistic[i + 1] - d->logistic[i]);
+}
+
+static inline double heating_l(const struct plant_derived *d, double te)
+{
+    return logistic_at(d, te * d->heat_pos_gain + d->heat_pos_offset);
+}
+
+static inline double cooling_l(const struct plant_derived *d, double te)
+{
+    return logistic_at(d, te * d->cool_pos_gain + d->cool_pos_offset);
+}
+
+// 1 / (1 + beta |dxi/dTe|) on the active branch at the envelope: heating
+// dxi/dTe = -xi (1 - L) / s_A, cooling dxi/dTe = -(1 - xi) (1 - L) / s_M.
+static inline double latent_factor(const struct plant_derived *d, const struct plant_state *s)
+{
+    double slope = (s->branch == PLANT_HEATING)
+                       ? s->xi * (1.0 - s->envelope_l) * d->inv_spread_a
+                       : (1.0 - s->xi) * (1.0 - s->envelope_l) * d->inv_spread_m;
+    return 1.0 / (1.0 + d->latent_rise * slope);
+}
+
+int plant_init(struct plant *pl, const struct plant_params *params)
+{
+    const struct plant_params *p = params;
+    if (!(p->wire_diameter > 0 && p->wire_rest_length > 0 && p->density > 0
+          && p->specific_heat > 0 && p->latent_heat >= 0 && p->resistance_martensite > 0
+          && p->resistance_austenite > 0 && p->convection > 0 && p->austenite_spread > 0
+          && p->martensite_spread > 0 && p->stress_slope > 0 && p->reversal_band >= 0
+          && p->modulus_austenite > 0 && p->modulus_martensite > 0 && p->mass > 0
+          && p->damping >= 0 && p->coulomb_friction >= 0
+          && p->static_friction >= p->coulomb_friction && p->x_min < p->x_max
+          && p->pulley_radius > 0 && p->substep > 0 && p->substeps_per_tick >= 1
+          && p->substeps_per_tick <= PLANT_MAX_SUBSTEPS))
+        return -1;
+    pl->p = *p;
+    struct plant_derived *d = &pl->d;
+    d->area = PI * p->wire_diameter * p->wire_diameter / 4.0;
+    d->dt_over_heat_cap = p->substep / (p->density * d->area * p->specific_heat);
+    d->convect_per_len = p->convection * PI * p->wire_diameter;
+    d->latent_rise = p->latent_heat / p->specific_heat;
+    d->resistance_slope = p->resistance_martensite - p->resistance_austenite;
+    d->inv_spread_a = 1.0 / p->austenite_spread;
+    d->inv_spread_m = 1.0 / p->martensite_spread;
+    d->stiffness_a = p->modulus_austenite * d->area / p->wire_rest_length;
+    d->stiffness_slope = (p->modulus_martensite - p->modulus_austenite) * d->area
+                         / p->wire_rest_length;
+    d->rest_slope = p->transformation_strain * p->wire_rest_length;
+    d->dt_over_mass = p->substep / p->mass;
+    d->damping_factor = 1.0 / (1.0 + p->substep * p->damping / p->mass);
+    d->kinetic_dv = p->substep * p->coulomb_friction / p->mass;
+    d->static_dv = p->substep * p->static_friction / p->mass;
+    d->deg_per_m = 180.0 / (PI * p->pulley_radius);
+    d->inv_substeps = 1.0 / p->substeps_per_tick;
+    const double per_unit = PLANT_LOGISTIC_PER_UNIT, centre = PLANT_LOGISTIC_RANGE * per_unit;
+    d->heat_pos_gain = per_unit * d->inv_spread_a;
+    d->heat_pos_offset = centre - p->austenite_mid * d->heat_pos_gain;
+    d->cool_pos_gain = -per_unit * d->inv_spread_m;
+    d->cool_pos_offset = centre + p->martensite_mid * per_unit * d->inv_spread_m;
+    for (int i = 0; i < PLANT_LOGISTIC_LEN; i++) {
+        int k = (i < PLANT_LOGISTIC_LEN - 1) ? i : i - 1;
+        double u = -PLANT_LOGISTIC_RANGE + (double)k / PLANT_LOGISTIC_PER_UNIT;
+        d->logistic[i] = 1.0 / (1.0 + exp(u));
+    }
+    plant_set_load(pl, p->load);
+    plant_reset(pl);
+    return 0;
+}
+
+void plant_set_load(struct plant *pl, double load)
+{
+    pl->p.load = load;
+    double per_kelvin = pl->d.area * pl->p.stress_slope;
+    pl->d.stress_shift_const = (pl->p.bias_preload + load) / per_kelvin;
+    pl->d.stress_shift_slope = pl->p.bias_stiffness / per_kelvin;
+}
+
+double plant_effective_temperature(const struct plant *pl)
+{
+    return pl->s.temperature - pl->d.stress_shift_const - pl->d.stress_shift_slope * pl->s.x;
+}
+
+double plant_logistic(const struct plant *pl, double u)
+{
+    return logistic_at(&pl->d, (u + PLANT_LOGISTIC_RANGE) * PLANT_LOGISTIC_PER_UNIT);
+}
+
+double plant_angle(const struct plant *pl)
+{
+    return pl->p.theta0 + pl->d.deg_per_m * pl->s.x;
+}
+
+// Wire force at contraction x and fraction xi; a slack wire carries nothing.
+static inline double wire_force(const struct plant_params *p, const struct plant_derived *d,
+                                double x, double xi)
+{
+    double stretch = p->wire_length_at_x0 - x - p->wire_rest_length - d->rest_slope * xi;
+    return (stretch > 0.0) ? (d->stiffness_a + xi * d->stiffness_slope) * stretch : 0.0;
+}
+
+double plant_wire_force(const struct plant *pl)
+{
+    return wire_force(&pl->p, &pl->d, pl->s.x, pl->s.xi);
+}
+
+// Contraction at which wire and bias spring balance for a given xi, within the stops.
+static double balance_x(const struct plant *pl, double xi)
+{
+    const struct plant_derived *d = &pl->d;
+    double k_wire = d->stiffness_a + xi * d->stiffness_slope;
+    double free_length = pl->p.wire_length_at_x0 - pl->p.wire_rest_length - d->rest_slope * xi;
+    double x = (k_wire * free_length - pl->p.bias_preload - pl->p.load)
+               / (k_wire + pl->p.bias_stiffness);
+    return (x < pl->p.x_min) ? pl->p.x_min : ((x > pl->p.x_max) ? pl->p.x_max : x);
+}
+
+// At rest on the major heating branch (K = 1) at effective temperature te.
+static void rest_on_heating_branch(struct plant *pl, double te)
+{
+    struct plant_state *s = &pl->s;
+    s->envelope = te;
+    s->envelope_l = heating_l(&pl->d, te);
+    s->xi = s->envelope_l;
+    s->x = balance_x(pl, s->xi);
+    s->v = 0.0;
+    s->branch = PLANT_HEATING;
+    s->branch_scale = 1.0;
+    s->latent_factor = latent_factor(&pl->d, s);
+    s->temperature = te + pl->d.stress_shift_const + pl->d.stress_shift_slope * s->x;
+}
+
+void plant_reset(struct plant *pl)
+{
+    // Te at ambient depends on x only through the small stress shift: two passes.
+    pl->s.x = balance_x(pl, 1.0);
+    pl->s.temperature = pl->p.ambient;
+    rest_on_heating_branch(pl, plant_effective_temperature(pl));
+    pl->s.temperature = pl->p.ambient;
+    pl->s.envelope = plant_effective_temperature(pl);
+}
+
+double plant_set_equilibrium(struct plant *pl, double theta_deg)
+{
+    const struct plant_params *p = &pl->p;
+    double x = (theta_deg - p->theta0) / pl->d.deg_per_m;
+    if (x < p->x_min || x > p->x_max)
+        return -1.0;
+    double load = p->bias_preload + p->load + p->bias_stiffness * x;
+    // The wire force falls with xi; bisect for the xi that carries the load here.
+    if (wire_force(p, &pl->d, x, 0.0) < load || wire_force(p, &pl->d, x, 1.0) > load)
+        return -1.0;
+    double lo = 0.0, hi = 1.0;
+    for (int i = 0; i < 60; i++) {
+        double mid = 0.5 * (lo + hi);
+        if (wire_force(p, &pl->d, x, mid) > load)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    double xi = 0.5 * (lo + hi);
+    if (xi <= 0.0 || xi >= 1.0)
+        return -1.0;
+    // Major heating branch: xi = L((Te - mu_A) / s_A), so Te = mu_A + s_A ln(1/xi - 1).
+    rest_on_heating_branch(pl, p->austenite_mid + p->austenite_spread * log(1.0 / xi - 1.0));
+    double heat = pl->d.convect_per_len * (pl->s.temperature - p->ambient);
+    double r = p->resistance_austenite + pl->s.xi * pl->d.resistance_slope;
+    return (heat > 0.0) ? sqrt(heat / r) : -1.0;
+}
+
+// Advance the hysteresis for the effective temperature te_pred that this step's heat
+// would give without transformation; return the new xi. Latent heat is coupled
+// implicitly: the envelope moves by (te_pred - T_x) / (1 + beta |dxi/dTe|), so xi and
+// the temperature agree at the end of the step. Inside the reversal band nothing moves.
+static inline double kinetics(const struct plant_params *p, const struct plant_derived *d,
+                              struct plant_state *s, double te_pred)
+{
+    if (s->branch == PLANT_HEATING) {
+        if (te_pred > s->envelope) {
+            s->envelope += (te_pred - s->envelope) * s->latent_factor;
+            s->envelope_l = heating_l(d, s->envelope);
+            return s->branch_scale * s->envelope_l;
+        }
+        if (te_pred < s->envelope - p->reversal_band) {
+            s->branch = PLANT_COOLING;
+            s->envelope = te_pred;
+            s->envelope_l = cooling_l(d, te_pred);
+            s->branch_scale = (1.0 - s->xi) / s->envelope_l;
+        }
+        return s->xi;
+    }
+    if (te_pred < s->envelope) {
+        s->envelope += (te_pred - s->envelope) * s->latent_factor;
+        s->envelope_l = cooling_l(d, s->envelope);
+        return 1.0 - s->branch_scale * s->envelope_l;
+    }
+    if (te_pred > s->envelope + p->reversal_band) {
+        s->branch = PLANT_HEATING;
+        s->envelope = te_pred;
+        s->envelope_l = heating_l(d, te_pred);
+        s->branch_scale = s->xi / s->envelope_l;
+    }
+    return s->xi;
+}
+
+// One sub-step of heat and mechanics at fraction xi (ramped across the tick).
+static inline void substep(const struct plant_params *p, const struct plant_derived *d,
+                           struct plant_state *s, double current)
+{
+    // Heat: Joule heating with the phase-dependent resistance, minus convection.
+    double joule = current * current * (p->resistance_austenite + s->xi * d->resistance_slope);
+    s->temperature += d->dt_over_heat_cap
+                      * (joule - d->convect_per_len * (s->temperature - p->ambient));
+
+    // Mechanics: semi-implicit Euler, implicit damping and Coulomb friction
+    // (Moreau time stepping: friction can at most stop the mass within one step).
+    double force = wire_force(p, d, s->x, s->xi) - p->bias_preload - p->load
+                   - p->bias_stiffness * s->x;
+    double w = s->v + d->dt_over_mass * force;
+    double stick_dv = (s->v == 0.0) ? d->static_dv : d->kinetic_dv;
+    double v = (fabs(w) <= stick_dv) ? 0.0 : (w - copysign(d->kinetic_dv, w)) * d->damping_factor;
+    double x = s->x + p->substep * v;
+    // Inelastic end stops.
+    if (x > p->x_max) {
+        x = p->x_max;
+        v = 0.0;
+    } else if (x < p->x_min) {
+        x = p->x_min;
+        v = 0.0;
+    }
+    s->x = x;
+    s->v = v;
+}
+
+void plant_tick(struct plant *pl, const double *current)
+{
+    const struct plant_params *p = &pl->p;
+    const struct plant_derived *d = &pl->d;
+    // Work on a local copy: current[] could alias the state, which would force
+    // every field through memory on every sub-step.
+    struct plant_state s = pl->s;
+    // Kinetics once per tick (the thermal time constant is seconds, a tick moves T
+    // by < 0.06 K): the envelope takes the heat of the last tick, the latent heat of
+    // the resulting dxi goes into T, and xi ramps to its new value across the
+    // sub-steps so the wire force stays smooth.
+    double te = s.temperature - d->stress_shift_const - d->stress_shift_slope * s.x;
+    double xi_start = s.xi;
+    double xi_end = kinetics(p, d, &s, te);
+    s.temperature += d->latent_rise * (xi_end - xi_start);
+    const uint32_t n = p->substeps_per_tick;
+    double xi_step = (xi_end - xi_start) * d->inv_substeps;
+    for (uint32_t k = 0; k < n; k++) {
+        s.xi = xi_start + (k + 1u) * xi_step;
+        substep(p, d, &s, current[k]);
+    }
+    s.xi = xi_end;
+    s.latent_factor = latent_factor(d, &s);
+    pl->s = s;
+}

@@ -1,0 +1,162 @@
+"""Simulated SMA plant and rig chain: parameters, physics sanity, DAC/ADC rules, noise.
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+"""
+
+import itertools
+import pathlib
+import subprocess
+import tomllib
+
+import numpy as np
+import pytest
+from smactl.plant import PARAMS_FILE, Plant, Rig, RigParams, lpf_alpha
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def params():
+    return RigParams.from_file()
+
+
+def test_every_parameter_has_value_unit_and_source():
+    raw = tomllib.loads(PARAMS_FILE.read_text())
+    for section, entries in raw.items():
+        for name, entry in entries.items():
+            assert set(entry) == {"value", "unit", "source"}, f"{section}.{name}"
+            assert entry["source"].strip()
+
+
+def test_ubsan_selftest_passes():
+    result = subprocess.run([ROOT / "build" / "sim" / "sim_selftest"], capture_output=True, check=False,
+                            text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+
+
+def test_heating_raises_temperature_and_zero_current_cools_to_ambient(params):
+    plant = Plant(params)
+    plant.set_equilibrium(30.0)
+    t_hold = plant.temperature
+    hot = plant.run(np.full(2000, 2.0))
+    assert np.all(np.diff(hot["temperature"]) > 0)
+    cold = plant.run(np.zeros(40_000))
+    assert cold["temperature"][-1] == pytest.approx(params.plant["ambient"], abs=0.2)
+    assert cold["theta"][-1] < 10.5
+    assert t_hold > params.plant["ambient"]
+
+
+def test_equilibrium_current_holds_the_angle(params):
+    plant = Plant(params)
+    current = plant.set_equilibrium(30.0)
+    assert plant.angle == pytest.approx(30.0, abs=0.01)
+    theta = plant.run(np.full(5000, current))["theta"]
+    assert np.max(np.abs(theta - 30.0)) < 0.05
+
+
+def _ramp(points, per_tick=1e-5):
+    legs = [np.linspace(a, b, int(abs(b - a) / per_tick)) for a, b in itertools.pairwise(points)]
+    return np.concatenate(legs)
+
+
+def test_major_hysteresis_has_width_and_minor_loop_stays_inside(params):
+    plant = Plant(params)
+    up_down = _ramp([0.0, 1.8, 0.0])
+    major = plant.run(up_down)["theta"]
+    half = len(up_down) // 2
+    i_up = np.interp(30.0, major[:half], up_down[:half])
+    i_down = np.interp(30.0, major[half:][::-1], up_down[half:][::-1])
+    assert i_up - i_down > 0.2
+    plant.reset()
+    minor_i = _ramp([0.0, 1.36, 1.15, 1.36])
+    minor = plant.run(minor_i)["theta"]
+    # Inside the major loop: for each current between the heating and cooling branches.
+    heat_branch = np.interp(minor_i, up_down[:half], major[:half])
+    cool_branch = np.interp(minor_i, up_down[half:][::-1], major[half:][::-1])
+    assert np.all(minor >= heat_branch - 0.3)
+    assert np.all(minor <= cool_branch + 0.3)
+    assert minor.max() < major.max() - 5.0
+
+
+def test_martensite_fraction_stays_in_unit_interval(params):
+    plant = Plant(params)
+    rng = np.random.default_rng(3)
+    xi = plant.run(np.clip(1.3 + 0.4 * rng.standard_normal(30_000), 0.0, 2.0))["xi"]
+    assert np.all((xi >= 0.0) & (xi <= 1.0))
+
+
+def test_end_stop_and_slack_wire(params):
+    plant = Plant(params)
+    plant.set_load(-30.0)  # pushes the output past the stroke: the wire goes slack
+    plant.run(np.zeros(3000))
+    assert plant.x == pytest.approx(params.plant["x_max"])
+    assert plant.wire_force == 0.0
+    plant.set_load(params.plant["load"])
+    plant.reset()
+    plant.run(np.full(8000, 2.0))
+    assert params.plant["x_min"] <= plant.x <= params.plant["x_max"]
+
+
+def test_extra_load_needs_more_current(params):
+    nominal = Plant(params).set_equilibrium(30.0)
+    plant = Plant(params)
+    plant.set_load(params.plant["load"] * (1 + params.experiment["load_increase"]))
+    assert plant.set_equilibrium(30.0) > nominal
+
+
+def test_s626_dac_rule(params):
+    rig = Rig(params)
+    assert rig.dac_code(0.0) == 8191
+    assert rig.dac_volts(8191) == 0.0
+    assert rig.code_current(8191) == 0.0
+    # 1 A = 2.5 V = 2047.75 counts: rounds half up to 2048.
+    assert rig.dac_code(1.0) == 8191 + 2048
+    assert rig.dac_volts(8191 + 8191) == pytest.approx(10.0)
+    assert rig.dac_code(10.0) == 16382 and rig.code_current(16382) == 2.0
+    assert rig.dac_code(-10.0) == 0 and rig.code_current(0) == 0.0
+    code = rig.dac_code(1.3)
+    assert rig.code_current(code) == pytest.approx(1.3, abs=0.5 * 0.4 * 10 / 8191)
+
+
+def test_adc_quantisation_step(params):
+    rig = Rig(params)
+    assert rig.angle(8193) - rig.angle(8192) == pytest.approx(0.0183, abs=2e-5)
+    quiet = RigParams.from_file()
+    quiet.sensor["filtered_noise_rms"] = 0.0
+    codes = Rig(quiet).sample(np.array([0.0, 0.0183 * 0.49, 0.0183 * 0.51, 20.0]))
+    assert list(codes[:3] - 8192) == [0, 0, 1]
+    assert codes[3] - 8192 == round(20.0 / 0.0183)
+
+
+def test_filtered_noise_matches_the_paper_within_5_percent(params):
+    rig = Rig(params, seed=11)
+    theta = np.full(400_000, 30.0)
+    measured = (rig.sample(theta) - 8192) * params.rig["adc_lsb"]
+    alpha = lpf_alpha(params.sensor["lpf_cutoff"])
+    y = np.empty_like(measured)
+    acc = 30.0
+    for k, m in enumerate(measured):  # first-order LPF, as in the paper
+        acc += alpha * (m - acc)
+        y[k] = acc
+    settled = y[20_000:]
+    rms = np.sqrt(np.mean((settled - settled.mean()) ** 2))
+    assert rms == pytest.approx(params.sensor["filtered_noise_rms"], rel=0.05)
+
+
+def test_noise_is_deterministic_per_seed_and_differs_between_seeds(params):
+    theta = np.full(1000, 25.0)
+    a = Rig(params, seed=5).sample(theta)
+    b = Rig(params, seed=5).sample(theta)
+    c = Rig(params, seed=6).sample(theta)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+    normals = Rig(params, seed=7).normals(20_000)
+    assert abs(normals.mean()) < 0.03 and normals.std() == pytest.approx(1.0, abs=0.03)
+
+
+def test_logistic_table_accuracy(params):
+    plant = Plant(params)
+    u = np.linspace(-20, 20, 2001)
+    table = np.array([plant.logistic(x) for x in u])
+    assert np.max(np.abs(table - 1 / (1 + np.exp(u)))) < 5e-5
