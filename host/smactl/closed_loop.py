@@ -26,6 +26,9 @@ PAPER_PID = {"kp": 9.92 * 0.4, "ki": 0.3947 * 0.4, "kd": 0.3987 * 0.4,
 PAPER_TDESMC = {"lambda1": 8.0, "lambda2": 8.0, "k": 1.0, "mbar": 0.001,
                 "prefilter_order": 2, "prefilter_cutoff": 15.0, "delay": 8,
                 "eta_cutoff": 5.0}
+# Eq. (14) as printed: the paper's first-order LPF only, delay 1, no filter on eta-hat.
+PLAIN_PAPER_TDESMC = {"lambda1": 8.0, "lambda2": 8.0, "k": 1.0, "mbar": 0.001,
+                      "prefilter_order": 1, "delay": 1, "eta_cutoff": None}
 DEFAULT_GAINS = {"pid": PAPER_PID, "tdesmc": PAPER_TDESMC,
                  "lsmc": {**PAPER_TDESMC, "lambda1": 10.0}}
 

@@ -1,0 +1,188 @@
+"""`smactl experiment paper`: the paper's experimental section rerun on the simulated rig.
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+
+Tunes PID by PSO and m-bar by the paper's rule, runs PID and TDE-HTSMC on the three
+trajectories and the added-load case, prints Tables 2-4 beside the paper's and writes
+results.json and the figures. Errors are against the true simulated angle; the
+measured-angle errors are reported next to them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import pathlib
+import platform
+import subprocess
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from smactl import closed_loop, tune
+from smactl.plant import PARAMS_FILE
+
+SPEEDS = ("low", "mid", "high")
+PAPER = {
+    "rms": {"pid": (0.4661, 0.8168, 1.3712), "tdesmc": (0.0573, 0.0677, 0.1299)},
+    "max": {"pid": (0.7597, 1.1052, 2.1980), "tdesmc": (0.2356, 0.3468, 0.6475)},
+    "load": {"no_load": 0.0680, "added_load": 0.0877, "delta_u_A": 0.0364},
+}
+# The paper's PSO gains in firmware units (volts per degree times the 0.4 A/V converter).
+PAPER_PID_GAINS = {k: closed_loop.PAPER_PID[k] for k in ("kp", "ki", "kd")}
+
+
+def _run(spec: tuple) -> dict:
+    """One closed loop in a worker: (law, gains, trajectory, seed, load)."""
+    law, gains, trajectory, seed, load = spec
+    r = closed_loop.run(law, gains, trajectory, seed=seed,
+                        load_change_tick=0 if load else None)
+    keep = ("t", "theta_ref", "theta_true", "theta_meas", "u", "error")
+    out = {k: r[k] for k in keep}
+    out.update({k: float(r[k]) for k in ("rms", "max", "rms_meas", "max_meas")})
+    out["noise_A"] = tune.input_noise(r["u"])
+    return out
+
+
+def _provenance(seed: int, gains: dict) -> dict:
+    def git(*args: str) -> str:
+        try:
+            return subprocess.run(["git", *args], capture_output=True, text=True,
+                                  cwd=pathlib.Path(__file__).parent, check=True).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            return "unknown"
+
+    return {
+        "git_revision": git("rev-parse", "HEAD"),
+        "git_dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
+        "config_file": str(PARAMS_FILE.name),
+        "config_sha256": hashlib.sha256(PARAMS_FILE.read_bytes()).hexdigest(),
+        "seed": seed,
+        "gains": gains,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "noise_criterion": {"window_s": tune.NOISE_WINDOW_S,
+                            "threshold_A": tune.NOISE_THRESHOLD_A},
+    }
+
+
+def _table(title: str, rows: list[tuple[str, list[float], list[float]]], cols) -> str:
+    head = f"{title}\n{'':24}" + "".join(f"{c:>20}" for c in cols)
+    lines = [head, f"{'':24}" + "".join(f"{'ours':>10}{'paper':>10}" for _ in cols)]
+    for name, ours, paper in rows:
+        cells = "".join(f"{o:>10.4f}{p:>10.4f}" for o, p in zip(ours, paper))
+        lines.append(f"{name:24}{cells}")
+    return "\n".join(lines)
+
+
+def run_paper(args: argparse.Namespace) -> int:
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = args.jobs or os.cpu_count() or 1
+    started = time.monotonic()
+    from tqdm import tqdm
+
+    with ProcessPoolExecutor(jobs) as pool:
+        def map_fn(fn, items):
+            return list(pool.map(fn, items))
+
+        bar = tqdm(total=args.pso_iterations, desc="PSO (PID, MSE)", unit="it", file=sys.stderr)
+
+        def progress(it: int, best: float) -> None:
+            bar.set_postfix(mse=f"{best:.4g}")
+            bar.update(1)
+
+        pid_gains, pso_result = tune.tune_pid(map_fn, args.seed, args.pso_iterations,
+                                              progress=progress)
+        bar.close()
+        print("tuning m-bar by the paper's rule ...", file=sys.stderr)
+        sweep = tune.tune_mbar(map_fn, {}, args.seed)
+        tdesmc_gains = {**closed_loop.PAPER_TDESMC, "mbar": sweep.chosen}
+        plain = closed_loop.PLAIN_PAPER_TDESMC
+
+        specs = {}
+        for speed in SPEEDS:
+            specs[("pid", speed)] = ("pid", pid_gains, speed, args.seed, False)
+            specs[("pid_paper_gains", speed)] = ("pid", PAPER_PID_GAINS, speed, args.seed, False)
+            specs[("tdesmc", speed)] = ("tdesmc", tdesmc_gains, speed, args.seed, False)
+            specs[("lsmc", speed)] = ("lsmc", tdesmc_gains, speed, args.seed, False)
+        specs[("tdesmc_load", "mid")] = ("tdesmc", tdesmc_gains, "mid", args.seed, True)
+        specs[("tdesmc_plain", "mid")] = ("tdesmc", plain, "mid", args.seed, False)
+        print(f"running {len(specs)} closed loops ...", file=sys.stderr)
+        runs = dict(zip(specs, pool.map(_run, specs.values())))
+
+    results = _results(runs, pid_gains, tdesmc_gains, plain, sweep, pso_result, args.seed)
+    results["elapsed_s"] = round(time.monotonic() - started, 1)
+    (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
+    print(_report(results))
+    from smactl import figures
+
+    figures.write_all(out, runs, sweep)
+    print(f"\nwrote {out / 'results.json'} and figures in {out}/ "
+          f"({results['elapsed_s']} s)")
+    return 0
+
+
+def _results(runs, pid_gains, tdesmc_gains, plain, sweep, pso_result, seed) -> dict:
+    def stats(key):
+        r = runs[key]
+        return {"rms_deg": r["rms"], "max_deg": r["max"], "rms_meas_deg": r["rms_meas"],
+                "max_meas_deg": r["max_meas"], "input_noise_A": r["noise_A"]}
+
+    no_load, load = runs[("tdesmc", "mid")], runs[("tdesmc_load", "mid")]
+    return {
+        "trajectories": {s: {"pid": stats(("pid", s)), "tdesmc": stats(("tdesmc", s)),
+                             "pid_paper_gains": stats(("pid_paper_gains", s)),
+                             "lsmc": stats(("lsmc", s))} for s in SPEEDS},
+        "load": {"no_load": {"rms_deg": no_load["rms"]},
+                 "added_load": {"rms_deg": load["rms"],
+                                "delta_u_A": float(np.mean(load["u"]) - np.mean(no_load["u"]))}},
+        "plain_paper_form": {"gains": plain, **stats(("tdesmc_plain", "mid"))},
+        "pid_gains": {k: pid_gains[k] for k in ("kp", "ki", "kd")},
+        "pid_gains_units": "A/deg, A/(deg s), A s/deg (paper's V-based gains times 0.4 A/V)",
+        "pso": {"iterations": len(pso_result.history), "best_mse_deg2": pso_result.best_cost},
+        "tdesmc_params": tdesmc_gains,
+        "mbar_sweep": {"mbar": sweep.mbar, "input_noise_A": sweep.noise_a,
+                       "rms_deg": sweep.rms_deg, "chosen": sweep.chosen},
+        "paper": PAPER,
+        "errors_against": "true simulated angle (rms_meas/max_meas: against the measured angle)",
+        "provenance": _provenance(seed, {"pid": pid_gains, "tdesmc": tdesmc_gains}),
+    }
+
+
+def _report(r: dict) -> str:
+    t = r["trajectories"]
+    rows_rms = [(name, [t[s][law]["rms_deg"] for s in SPEEDS], PAPER["rms"][ref])
+                for name, law, ref in (("PID (our PSO)", "pid", "pid"),
+                                       ("PID (paper gains)", "pid_paper_gains", "pid"),
+                                       ("TDE-HTSMC", "tdesmc", "tdesmc"))]
+    rows_max = [(name, [t[s][law]["max_deg"] for s in SPEEDS], PAPER["max"][ref])
+                for name, law, ref in (("PID (our PSO)", "pid", "pid"),
+                                       ("PID (paper gains)", "pid_paper_gains", "pid"),
+                                       ("TDE-HTSMC", "tdesmc", "tdesmc"))]
+    load = r["load"]
+    ratio = [t[s]["tdesmc"]["rms_deg"] / t[s]["pid"]["rms_deg"] for s in SPEEDS]
+    lines = [
+        _table("Table 2: RMS tracking error [deg]", rows_rms, SPEEDS), "",
+        _table("Table 3: maximum tracking error [deg]", rows_max, SPEEDS), "",
+        "Table 4: TDE-HTSMC RMS error on mid speed [deg]      ours     paper",
+        f"  no load                                       {load['no_load']['rms_deg']:8.4f}"
+        f"  {PAPER['load']['no_load']:8.4f}",
+        f"  added load (+118 %)                           {load['added_load']['rms_deg']:8.4f}"
+        f"  {PAPER['load']['added_load']:8.4f}",
+        f"  control input rise [A]                        {load['added_load']['delta_u_A']:8.4f}"
+        f"  {PAPER['load']['delta_u_A']:8.4f}", "",
+        "TDE-HTSMC / PID RMS: " + ", ".join(f"{s} {x:.1%}" for s, x in zip(SPEEDS, ratio))
+        + " (paper: 8-12 %)",
+        f"m-bar by the paper's rule: {r['tdesmc_params']['mbar']:.3g} A/(deg/s^2); "
+        f"PSO PID gains: " + ", ".join(f"{k} {v:.4g}" for k, v in r["pid_gains"].items()),
+        f"plain paper form (no extra filtering, m-bar 0.001) on mid: RMS "
+        f"{r['plain_paper_form']['rms_deg']:.3f} deg, input noise "
+        f"{r['plain_paper_form']['input_noise_A'] * 1000:.0f} mA",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,101 @@
+"""Tuning rules of the paper: PID by PSO on the MSE, m-bar raised until the input turns noisy.
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from smactl import closed_loop, pso
+
+PID_TRAJECTORIES = ("low", "mid", "high")
+# PSO box in firmware units: Kp [A/deg], Ki [A/(deg s)], Kd [A s/deg].
+PID_LOWER, PID_UPPER = (0.0, 0.0, 0.0), (10.0, 4.0, 1.0)
+
+# The input-noise criterion of the m-bar rule (docs/measurement-chain.md): RMS of u
+# minus its 100 ms moving average, i.e. what the loop adds above about 4 Hz, where
+# the wire's thermal lag (2.4 s) can no longer follow. The threshold is 1 % of the
+# 2 A range.
+NOISE_WINDOW_S = 0.1
+NOISE_THRESHOLD_A = 0.02
+MBAR_SWEEP = tuple(float(m) for m in np.geomspace(1e-5, 1.95e-3, 17))
+
+
+def input_noise(u: np.ndarray, rate_hz: int = closed_loop.CTRL_RATE_HZ) -> float:
+    """RMS [A] of u minus its centred NOISE_WINDOW_S moving average (edges excluded)."""
+    n = int(NOISE_WINDOW_S * rate_hz)
+    smooth = np.convolve(u, np.ones(n) / n, mode="valid")
+    return float(np.sqrt(np.mean((u[n // 2 : n // 2 + smooth.size] - smooth) ** 2)))
+
+
+def pid_cost(gains: np.ndarray, seed: int, fixed: Mapping[str, float]) -> float:
+    """The PSO objective: mean over the three trajectories of the MSE [deg^2]."""
+    kp, ki, kd = (float(g) for g in gains)
+    g = {**fixed, "kp": kp, "ki": ki, "kd": kd}
+    mse = [closed_loop.run("pid", g, t, seed=seed)["rms"] ** 2 for t in PID_TRAJECTORIES]
+    return float(np.mean(mse))
+
+
+def tune_pid(map_fn: Callable, seed: int, iterations: int, particles: int = 16,
+             progress: Callable[[int, float], None] | None = None,
+             fixed: Mapping[str, float] | None = None) -> tuple[dict[str, float], pso.PsoResult]:
+    """PSO over (Kp, Ki, Kd); map_fn(fn, list) evaluates a swarm (e.g. Pool.map)."""
+    fixed = dict(fixed or {})
+
+    def batch(x: np.ndarray) -> list[float]:
+        return map_fn(_PidCost(seed, fixed), list(x))
+
+    result = pso.minimise(batch, PID_LOWER, PID_UPPER, particles, iterations, seed, progress)
+    kp, ki, kd = (float(v) for v in result.best)
+    return {**fixed, "kp": kp, "ki": ki, "kd": kd}, result
+
+
+@dataclass
+class _PidCost:
+    """Picklable objective for a process pool."""
+
+    seed: int
+    fixed: dict[str, float] = field(default_factory=dict)
+
+    def __call__(self, gains: np.ndarray) -> float:
+        return pid_cost(gains, self.seed, self.fixed)
+
+
+@dataclass
+class MbarSweep:
+    mbar: list[float]
+    noise_a: list[float]
+    rms_deg: list[float]
+    chosen: float
+
+
+def tune_mbar(map_fn: Callable, gains: Mapping[str, float], seed: int,
+              trajectory: str = "mid") -> MbarSweep:
+    """The paper's rule: raise m-bar from a small value; keep the last one before the
+    control input becomes noisy (input_noise above NOISE_THRESHOLD_A)."""
+    results = map_fn(_MbarRun(dict(gains), seed, trajectory), list(MBAR_SWEEP))
+    noise = [r[0] for r in results]
+    rms = [r[1] for r in results]
+    chosen = MBAR_SWEEP[0]
+    for m, n in zip(MBAR_SWEEP, noise):
+        if n > NOISE_THRESHOLD_A:
+            break
+        chosen = m
+    return MbarSweep(list(MBAR_SWEEP), noise, rms, chosen)
+
+
+@dataclass
+class _MbarRun:
+    gains: dict[str, float]
+    seed: int
+    trajectory: str
+
+    def __call__(self, mbar: float) -> tuple[float, float]:
+        r = closed_loop.run("tdesmc", {**self.gains, "mbar": mbar}, self.trajectory,
+                            seed=self.seed)
+        return input_noise(r["u"]), float(r["rms"])
