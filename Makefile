@@ -51,6 +51,9 @@ test: firmware $(SIM_TARGETS) $(APP_TARGETS)
 run: firmware $(SIM_TARGETS) $(APP_TARGETS)
 	$(VPY) -m smactl.cli experiment paper --out out/paper
 
+bench: size firmware $(SIM_TARGETS)
+	OPENBLAS_NUM_THREADS=1 $(VPY) benchmarks/bench_closed_loop.py
+
 lint: $(VENV)/.installed
 	$(VPY) -m ruff check host tests firmware/tools benchmarks
 	cppcheck --quiet --error-exitcode=1 --enable=warning,performance,portability \
