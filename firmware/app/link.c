@@ -1,0 +1,136 @@
+// Frame reception and transmission, reliable command execution, identify and stats
+// Copyright (C) 2026 smactl authors
+// SPDX-License-Identifier: MIT
+#include "link.h"       // declarations
+#include "app.h"        // dev, stats
+#include "cobs.h"       // cobs_encode, cobs_decode
+#include "crc.h"        // crc16_ccitt
+#include "hal/serial.h" // hal_serial_space, hal_serial_write
+
+struct link link = { .last_seq = -1 };
+struct link_stats stats;
+
+enum { FRAME_OVERHEAD = 4, ACK_HEADER = 8 }; // seq, msg, crc16; + status, tick, command
+_Static_assert((int)ACK_HEADER + 14 + (int)DICT_CHUNK + (int)FRAME_OVERHEAD <= (int)FRAME_MAX,
+               "the largest reply (identify) must fit a frame");
+
+int link_send(uint8_t seq, uint8_t msg, const uint8_t *payload, uint8_t n)
+{
+    uint8_t raw[FRAME_MAX];
+    uint8_t enc[FRAME_ENCODED_MAX + 1];
+    if (n > FRAME_MAX - FRAME_OVERHEAD)
+        return -1;
+    raw[0] = seq;
+    raw[1] = msg;
+    memcpy(raw + 2, payload, n);
+    uint16_t crc = crc16_ccitt(raw, n + 2u);
+    raw[n + 2] = (uint8_t)(crc >> 8);
+    raw[n + 3] = (uint8_t)crc;
+    uint16_t len = cobs_encode(raw, (uint16_t)(n + FRAME_OVERHEAD), enc);
+    enc[len++] = 0;
+    if (hal_serial_space() < len)
+        return -1;
+    hal_serial_write(enc, len);
+    return 0;
+}
+
+// Execute a command and send (and remember) its ack: status, tick, command id, reply.
+static void execute(uint8_t seq, uint8_t msg, const uint8_t *payload, uint8_t n)
+{
+    uint8_t *ack = link.last_ack;
+    struct reply r = { .buf = ack + ACK_HEADER, .len = 0 };
+    enum error_code status = msg < 128u ? command_dispatch(msg, payload, n, &r)
+                                        : ERR_UNKNOWN_COMMAND;
+    if (status == ERR_UNKNOWN_COMMAND)
+        stats.rx_unknown++;
+    if (status != ERR_OK)
+        r.len = 0;
+    put_u8(ack + 2, (uint8_t)status);
+    put_u32(ack + 3, dev.tick);
+    put_u8(ack + 7, msg);
+    link.last_seq = seq;
+    link.last_ack_len = (uint8_t)(6u + r.len);
+    link_send(seq, MSG_ACK, ack + 2, link.last_ack_len);
+}
+
+// A checked frame: seq, msg, payload (CRC removed).
+static void deliver(const uint8_t *f, uint8_t n)
+{
+    uint8_t seq = f[0], msg = f[1];
+    stats.rx_ok++;
+    dev.safety.last_rx_tick = dev.tick;
+    if (msg != CMD_IDENTIFY && link.last_seq == seq) {
+        stats.rx_dup++;
+        link_send(seq, MSG_ACK, link.last_ack + 2, link.last_ack_len);
+        return;
+    }
+    execute(seq, msg, f + 2, (uint8_t)(n - 2u));
+}
+
+int link_decode(const uint8_t *enc, uint16_t n, uint8_t *raw)
+{
+    int len = cobs_decode(enc, n, raw);
+    if (len < 0)
+        return LINK_BAD_COBS;
+    if (len < FRAME_OVERHEAD || len > FRAME_MAX)
+        return LINK_BAD_SIZE;
+    uint16_t crc = (uint16_t)((raw[len - 2] << 8) | raw[len - 1]);
+    if (crc16_ccitt(raw, (uint32_t)len - 2u) != crc)
+        return LINK_BAD_CRC;
+    return len - 2;
+}
+
+static void frame_end(void)
+{
+    uint8_t f[sizeof link.rx];
+    uint16_t len = link.rx_len;
+    link.rx_len = 0;
+    if (link.rx_overflow) {
+        link.rx_overflow = 0;
+        stats.rx_size++;
+        return;
+    }
+    if (len == 0) // back-to-back delimiters are idle fill, not frames
+        return;
+    int n = link_decode(link.rx, len, f);
+    if (n == LINK_BAD_COBS)
+        stats.rx_cobs++;
+    else if (n == LINK_BAD_SIZE)
+        stats.rx_size++;
+    else if (n == LINK_BAD_CRC)
+        stats.rx_crc++;
+    else
+        deliver(f, (uint8_t)n);
+}
+
+void link_receive(const uint8_t *buf, uint16_t n)
+{
+    for (uint16_t i = 0; i < n; i++) {
+        if (buf[i] == 0) {
+            frame_end();
+        } else if (link.rx_len < sizeof link.rx) {
+            link.rx[link.rx_len++] = buf[i];
+        } else {
+            link.rx_overflow = 1;
+        }
+    }
+}
+
+enum error_code cmd_identify(const struct args_identify *a, struct reply *r)
+{
+    uint32_t off = a->offset < DICTIONARY_LEN ? a->offset : DICTIONARY_LEN;
+    uint32_t n = DICTIONARY_LEN - off;
+    if (n > DICT_CHUNK)
+        n = DICT_CHUNK;
+    reply_identify(r, FIRMWARE_VERSION, PROTOCOL_VERSION, SCHEMA_HASH, DICTIONARY_LEN,
+                   dictionary + off, (uint8_t)n);
+    return ERR_OK;
+}
+
+enum error_code cmd_stats(struct reply *r)
+{
+    reply_stats(r, stats.rx_ok, stats.rx_crc, stats.rx_cobs, stats.rx_size, stats.rx_dup,
+                stats.rx_unknown, stats.telem_sent, stats.telem_dropped, stats.overruns,
+                stats.loop_max_us, dev.fault, dev.tick);
+    return ERR_OK;
+}

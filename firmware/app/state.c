@@ -1,0 +1,90 @@
+// The state machine DISARMED -> ARMED -> RUNNING, the latched FAULT, and its commands
+// Copyright (C) 2026 smactl authors
+// SPDX-License-Identifier: MIT
+#include "state.h" // declarations
+#include "app.h"   // dev
+
+void app_fault(uint32_t bits)
+{
+    dev.fault |= bits;
+    dev.state = STATE_FAULT;
+}
+
+enum error_code state_request(enum state_action action)
+{
+    switch (action) {
+    case ACTION_DISARM:
+        if (dev.state == STATE_FAULT)
+            return ERR_BAD_STATE;
+        dev.state = STATE_DISARMED;
+        return ERR_OK;
+    case ACTION_ARM:
+        if (dev.state != STATE_DISARMED)
+            return ERR_BAD_STATE;
+        dev.state = STATE_ARMED;
+        return ERR_OK;
+    case ACTION_RUN:
+        if (dev.state != STATE_ARMED)
+            return ERR_BAD_STATE;
+        dev.state = STATE_RUNNING;
+        control_start(dev.angle_raw, 0);
+        reference_start(dev.tick + 1u, dev.angle_raw);
+        return ERR_OK;
+    case ACTION_STOP:
+        if (dev.state != STATE_RUNNING)
+            return ERR_BAD_STATE;
+        dev.state = STATE_ARMED;
+        return ERR_OK;
+    case ACTION_CLEAR_FAULTS:
+        if (dev.state != STATE_FAULT)
+            return ERR_BAD_STATE;
+        dev.fault = 0;
+        dev.state = STATE_DISARMED;
+        return ERR_OK;
+    default:
+        return ERR_BAD_ARGUMENT;
+    }
+}
+
+enum error_code cmd_heartbeat(struct reply *r)
+{
+    reply_heartbeat(r, dev.state, dev.fault);
+    return ERR_OK;
+}
+
+enum error_code cmd_arm(struct reply *r)
+{
+    (void)r;
+    return state_request(ACTION_ARM);
+}
+
+enum error_code cmd_disarm(struct reply *r)
+{
+    (void)r;
+    return state_request(ACTION_DISARM);
+}
+
+enum error_code cmd_run(struct reply *r)
+{
+    (void)r;
+    return state_request(ACTION_RUN);
+}
+
+enum error_code cmd_stop(struct reply *r)
+{
+    (void)r;
+    return state_request(ACTION_STOP);
+}
+
+enum error_code cmd_clear_faults(struct reply *r)
+{
+    (void)r;
+    return state_request(ACTION_CLEAR_FAULTS);
+}
+
+enum error_code cmd_estop(struct reply *r)
+{
+    (void)r;
+    app_fault(FAULT_ESTOP);
+    return ERR_OK;
+}

@@ -1,0 +1,101 @@
+// Two-slot parameter storage that survives a write torn at any byte
+// Copyright (C) 2026 smactl authors
+// SPDX-License-Identifier: MIT
+#include "store.h" // declarations
+#include "app.h"   // dev, app_params_changed
+#include "crc.h"   // crc32_ieee
+#include "hal/nvm.h" // hal_nvm_*, NVM_SLOT_SIZE
+#include "wire.h"  // get_*/put_*
+
+// Slot layout (little-endian): magic u32, format u16, count u16, generation u32,
+// then count records of (id u16, value i32), then CRC-32 of everything before it.
+// The CRC is the last thing written, so a torn write never validates.
+static const uint32_t STORE_MAGIC = 0x534d4143u; // "CAMS"
+static const uint16_t STORE_FORMAT = 1u;
+enum { STORE_HEADER = 12, STORE_RECORD = 6 };
+enum { STORE_LEN = STORE_HEADER + STORE_RECORD * PARAM_COUNT + 4 };
+_Static_assert((int)STORE_LEN <= (int)NVM_SLOT_SIZE, "parameter set does not fit a slot");
+
+// Generation of a valid slot, or -1 when the slot does not hold a valid set.
+static int64_t slot_read(uint32_t slot, uint8_t *buf)
+{
+    if (hal_nvm_read(slot * NVM_SLOT_SIZE, buf, NVM_SLOT_SIZE) != 0)
+        return -1;
+    if (get_u32(buf) != STORE_MAGIC || get_u16(buf + 4) != STORE_FORMAT)
+        return -1;
+    uint32_t count = get_u16(buf + 6);
+    uint32_t len = STORE_HEADER + STORE_RECORD * count;
+    if (len + 4u > NVM_SLOT_SIZE || crc32_ieee(buf, len) != get_u32(buf + len))
+        return -1;
+    return get_u32(buf + 8);
+}
+
+// Index of the slot holding the newest valid set (-1 if none) and its generation.
+static int newest_slot(uint8_t *buf, uint32_t *generation)
+{
+    int64_t g0 = slot_read(0, buf);
+    int64_t g1 = slot_read(1, buf);
+    if (g0 < 0 && g1 < 0)
+        return -1;
+    // Generations wrap modulo 2^32; the newer is ahead by less than half the range.
+    int use1 = g0 < 0 || (g1 >= 0 && (int32_t)((uint32_t)g1 - (uint32_t)g0) > 0);
+    *generation = (uint32_t)(use1 ? g1 : g0);
+    return use1;
+}
+
+enum error_code store_save(void)
+{
+    static uint8_t buf[NVM_SLOT_SIZE];
+    uint32_t generation = 0;
+    int newest = newest_slot(buf, &generation);
+    uint32_t slot = newest == 0 ? 1u : 0u;
+    put_u32(buf, STORE_MAGIC);
+    put_u16(buf + 4, STORE_FORMAT);
+    put_u16(buf + 6, PARAM_COUNT);
+    put_u32(buf + 8, newest < 0 ? 1u : generation + 1u);
+    for (int i = 0; i < PARAM_COUNT; i++) {
+        uint8_t *rec = buf + STORE_HEADER + STORE_RECORD * i;
+        put_u16(rec, param_table[i].id);
+        put_i32(rec + 2, dev.params.v[i]);
+    }
+    put_u32(buf + STORE_LEN - 4, crc32_ieee(buf, STORE_LEN - 4));
+    if (hal_nvm_erase(slot * NVM_SLOT_SIZE, NVM_SLOT_SIZE) != 0
+        || hal_nvm_write(slot * NVM_SLOT_SIZE, buf, STORE_LEN) != 0)
+        return ERR_STORE_FAILED;
+    return ERR_OK;
+}
+
+enum error_code store_load(void)
+{
+    static uint8_t buf[NVM_SLOT_SIZE];
+    uint32_t generation;
+    int slot = newest_slot(buf, &generation);
+    if (slot < 0)
+        return ERR_NO_STORED_SET;
+    if (slot_read((uint32_t)slot, buf) < 0)
+        return ERR_STORE_FAILED;
+    uint32_t count = get_u16(buf + 6);
+    for (uint32_t i = 0; i < count; i++) {
+        const uint8_t *rec = buf + STORE_HEADER + STORE_RECORD * i;
+        int index = param_find(get_u16(rec));
+        int32_t value = get_i32(rec + 2);
+        if (index >= 0 && param_check(index, param_table[index].type, value) == ERR_OK)
+            dev.params.v[index] = value;
+    }
+    app_params_changed(-1);
+    return ERR_OK;
+}
+
+enum error_code cmd_param_save(struct reply *r)
+{
+    (void)r;
+    return store_save();
+}
+
+enum error_code cmd_param_load(struct reply *r)
+{
+    (void)r;
+    if (dev.state == STATE_RUNNING)
+        return ERR_NOT_WHILE_RUNNING;
+    return store_load();
+}

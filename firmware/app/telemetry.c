@@ -1,0 +1,35 @@
+// Telemetry frames: seq, tick, dropped count, mask, then the selected signals
+// Copyright (C) 2026 smactl authors
+// SPDX-License-Identifier: MIT
+#include "telemetry.h" // declarations
+#include "app.h"       // dev, stats, link_send
+
+void telemetry_tick(uint32_t tick, const int32_t sig[SIG_COUNT])
+{
+    struct telemetry *t = &dev.telemetry;
+    uint32_t mask = (uint32_t)dev.params.v[P_TELEM_SIGNALS];
+    if (mask == 0)
+        return;
+    if (t->countdown > 1u) {
+        t->countdown--;
+        return;
+    }
+    t->countdown = (uint16_t)dev.params.v[P_TELEM_DECIMATION];
+    uint8_t p[16 + 4 * SIG_COUNT];
+    uint8_t n = 16;
+    for (int i = 0; i < SIG_COUNT; i++) {
+        if (mask & (1u << i)) {
+            put_i32(p + n, sig[i]);
+            n = (uint8_t)(n + 4u);
+        }
+    }
+    put_u32(p, t->seq);
+    put_u32(p + 4, tick);
+    put_u32(p + 8, stats.telem_dropped);
+    put_u32(p + 12, mask);
+    if (link_send((uint8_t)t->seq, MSG_TELEMETRY, p, n) == 0)
+        stats.telem_sent++;
+    else
+        stats.telem_dropped++;
+    t->seq++;
+}

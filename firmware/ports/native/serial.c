@@ -1,0 +1,156 @@
+// Native byte stream: pty or 127.0.0.1 TCP, with per-tick recording and replay
+// Copyright (C) 2026 smactl authors
+// SPDX-License-Identifier: MIT
+#define _DEFAULT_SOURCE
+#include <errno.h>       // errno, EAGAIN
+#include <fcntl.h>       // open, fcntl, O_NONBLOCK
+#include <netinet/in.h>  // sockaddr_in
+#include <netinet/tcp.h> // TCP_NODELAY
+#include <string.h>      // memcpy, memmove
+#include <sys/socket.h>  // socket, bind, listen, accept
+#include <unistd.h>      // read, write, close
+#include "hal/serial.h"  // declarations
+#include "native.h"      // native_serial_*
+
+enum { RX_SIZE = 4096, TX_SIZE = 16384 };
+static uint8_t rx[RX_SIZE], tx[TX_SIZE];
+static uint16_t rx_len, rx_pos;
+static uint32_t tx_len;
+static int fd = -1, listen_fd = -1;
+static FILE *record, *replay;
+static uint32_t replay_tick;
+static int replay_have;
+
+static void set_nonblock(int f)
+{
+    fcntl(f, F_SETFL, fcntl(f, F_GETFL) | O_NONBLOCK);
+}
+
+int native_serial_open_pty(void)
+{
+    fd = native_pty_open("UART pty");
+    return fd < 0 ? -1 : 0;
+}
+
+// Listen on 127.0.0.1 only (port 0 picks a free one); one host at a time.
+int native_serial_open_tcp(uint16_t port)
+{
+    struct sockaddr_in a = { .sin_family = AF_INET, .sin_port = htons(port),
+                             .sin_addr.s_addr = htonl(INADDR_LOOPBACK) };
+    socklen_t len = sizeof a;
+    int one = 1;
+    listen_fd = socket(AF_INET, SOCK_STREAM, 0);
+    if (listen_fd < 0)
+        return -1;
+    setsockopt(listen_fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    if (bind(listen_fd, (struct sockaddr *)&a, sizeof a) != 0 || listen(listen_fd, 1) != 0
+        || getsockname(listen_fd, (struct sockaddr *)&a, &len) != 0)
+        return -1;
+    set_nonblock(listen_fd);
+    printf("UART tcp 127.0.0.1:%u\n", ntohs(a.sin_port));
+    return 0;
+}
+
+void native_serial_record(FILE *f)
+{
+    record = f;
+}
+
+int native_serial_replay(FILE *f)
+{
+    replay = f;
+    return 0;
+}
+
+static void accept_host(void)
+{
+    int one = 1;
+    int c = accept(listen_fd, NULL, NULL);
+    if (c < 0)
+        return;
+    if (fd >= 0)
+        close(fd);
+    fd = c;
+    setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+    set_nonblock(fd);
+}
+
+// Replay file lines: "tick hexbytes", in tick order.
+static uint16_t replay_read(uint32_t tick, uint8_t *buf, uint16_t max)
+{
+    static char hex[2 * RX_SIZE + 2];
+    uint16_t n = 0;
+    for (;;) {
+        if (!replay_have) {
+            if (fscanf(replay, "%u %8193s", &replay_tick, hex) != 2)
+                return n;
+            replay_have = 1;
+        }
+        if (replay_tick != tick)
+            return n;
+        for (const char *p = hex; p[0] && p[1] && n < max; p += 2) {
+            unsigned byte;
+            sscanf(p, "%2x", &byte);
+            buf[n++] = (uint8_t)byte;
+        }
+        replay_have = 0;
+    }
+}
+
+void native_serial_poll(uint32_t tick)
+{
+    if (rx_pos == rx_len)
+        rx_pos = rx_len = 0;
+    if (listen_fd >= 0)
+        accept_host();
+    uint16_t room = (uint16_t)(RX_SIZE - rx_len);
+    ssize_t n = 0;
+    if (replay)
+        n = replay_read(tick, rx + rx_len, room);
+    else if (fd >= 0 && room > 0)
+        n = read(fd, rx + rx_len, room);
+    if (n <= 0)
+        return;
+    if (record) {
+        fprintf(record, "%u ", tick);
+        for (ssize_t i = 0; i < n; i++)
+            fprintf(record, "%02x", rx[rx_len + i]);
+        fputc('\n', record);
+    }
+    rx_len = (uint16_t)(rx_len + n);
+}
+
+void native_serial_flush(void)
+{
+    if (fd < 0 || tx_len == 0) {
+        tx_len = 0; // no host: the bytes are lost, as on an unplugged UART
+        return;
+    }
+    ssize_t n = write(fd, tx, tx_len);
+    if (n < 0)
+        n = (errno == EAGAIN) ? 0 : (ssize_t)tx_len;
+    memmove(tx, tx + n, tx_len - (size_t)n);
+    tx_len -= (uint32_t)n;
+}
+
+uint16_t hal_serial_read(uint8_t *buf, uint16_t max)
+{
+    uint16_t n = (uint16_t)(rx_len - rx_pos);
+    if (n > max)
+        n = max;
+    memcpy(buf, rx + rx_pos, n);
+    rx_pos = (uint16_t)(rx_pos + n);
+    return n;
+}
+
+uint16_t hal_serial_space(void)
+{
+    uint32_t free = TX_SIZE - tx_len;
+    return (uint16_t)(free > UINT16_MAX ? UINT16_MAX : free);
+}
+
+void hal_serial_write(const uint8_t *buf, uint16_t n)
+{
+    memcpy(tx + tx_len, buf, n);
+    tx_len += n;
+}

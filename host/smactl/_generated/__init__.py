@@ -1,0 +1,1 @@
+"""GENERATED package: protocol data from firmware/app/schema.toml."""

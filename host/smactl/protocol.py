@@ -1,0 +1,430 @@
+"""The smactl wire protocol, built from the generated schema: framing, codecs, reliable client.
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+
+Everything protocol-specific (command ids, fields, parameters, signals, faults, CAN frames)
+comes from smactl._generated.schema, which firmware/tools/gen_protocol.py writes from
+firmware/app/schema.toml. docs/protocol.md describes the format.
+"""
+
+from __future__ import annotations
+
+import binascii
+import json
+import queue
+import struct
+import threading
+import time
+import zlib
+from dataclasses import dataclass
+
+from cobs import cobs
+
+from smactl._generated.schema import DICTIONARY, SCHEMA, SCHEMA_HASH
+
+PROTOCOL_VERSION = SCHEMA["protocol"]["version"]
+FRAME_MAX = SCHEMA["protocol"]["max_frame"]
+FIELD_FMT = {"u8": "B", "u16": "H", "u32": "I", "i32": "i", "q16": "i", "q8": "i"}
+FIELD_SCALE = {"q16": 1 << 16, "q8": 1 << 8}
+PARAM_SCALE = {"enum": 1, "u8": 1, "i32": 1, "q16": 1 << 16, "q31": 1 << 31, "q24": 1 << 24}
+PARAM_TYPES = ["enum", "u8", "i32", "q16", "q31", "q24"]
+
+STATES = [s["name"] for s in SCHEMA["state"]]
+ERRORS = [e["name"] for e in SCHEMA["error"]]
+ERROR_DOCS = [e["doc"] for e in SCHEMA["error"]]
+FAULTS = [f["name"] for f in SCHEMA["fault"]]
+SIGNALS = [s["name"] for s in SCHEMA["signal"]]
+COMMANDS = {c["name"]: c for c in SCHEMA["command"]}
+MESSAGES = {m["id"]: m for m in SCHEMA["message"]}
+CAN_FRAMES = {c["name"]: c for c in SCHEMA["can"]}
+MSG_ACK = next(m["id"] for m in SCHEMA["message"] if m["name"] == "ack")
+MSG_TELEMETRY = next(m["id"] for m in SCHEMA["message"] if m["name"] == "telemetry")
+
+
+class FrameError(ValueError):
+    """A byte-stream frame failed COBS, length or CRC checks."""
+
+
+class DeviceError(RuntimeError):
+    """The device answered a command with an error status."""
+
+    def __init__(self, command: str, code: int):
+        self.command, self.code = command, code
+        name = ERRORS[code] if code < len(ERRORS) else f"error {code}"
+        doc = ERROR_DOCS[code] if code < len(ERRORS) else "unknown error code"
+        self.name = name
+        super().__init__(f"{command}: {name} ({doc})")
+
+
+class LinkError(RuntimeError):
+    """No answer from the device after every retransmission."""
+
+
+class MismatchError(RuntimeError):
+    """The device speaks a different protocol or schema; the host refuses to command it."""
+
+
+# ---------------------------------------------------------------------------------------
+# Framing: seq:u8 msg:u8 payload crc16:be, COBS, 0x00.
+
+def crc16(data: bytes) -> int:
+    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF)."""
+    return binascii.crc_hqx(data, 0xFFFF)
+
+
+def encode_frame(seq: int, msg: int, payload: bytes = b"") -> bytes:
+    raw = bytes([seq & 0xFF, msg]) + payload
+    if len(raw) + 2 > FRAME_MAX:
+        raise ValueError(f"frame of {len(raw) + 2} bytes exceeds {FRAME_MAX}")
+    return cobs.encode(raw + struct.pack(">H", crc16(raw))) + b"\x00"
+
+
+def decode_frame(encoded: bytes) -> tuple[int, int, bytes]:
+    """Decode one frame without its delimiter into (seq, msg, payload)."""
+    try:
+        raw = cobs.decode(encoded)
+    except cobs.DecodeError as e:
+        raise FrameError(f"bad COBS: {e}") from None
+    if not 4 <= len(raw) <= FRAME_MAX:
+        raise FrameError(f"bad length {len(raw)}")
+    if crc16(raw[:-2]) != struct.unpack(">H", raw[-2:])[0]:
+        raise FrameError("bad CRC")
+    return raw[0], raw[1], raw[2:-2]
+
+
+class FrameReader:
+    """Split a byte stream at 0x00 and decode the frames; bad frames are counted."""
+
+    def __init__(self):
+        self._buf = bytearray()
+        self.errors = 0
+
+    def feed(self, data: bytes) -> list[tuple[int, int, bytes]]:
+        self._buf += data
+        frames = []
+        while (end := self._buf.find(0)) >= 0:
+            chunk, self._buf = bytes(self._buf[:end]), self._buf[end + 1:]
+            if not chunk:
+                continue
+            try:
+                frames.append(decode_frame(chunk))
+            except FrameError:
+                self.errors += 1
+        return frames
+
+
+# ---------------------------------------------------------------------------------------
+# Field codecs.
+
+def pack_fields(fields: list, values: dict) -> bytes:
+    out = b""
+    for name, kind in fields:
+        v = values[name]
+        if kind == "bytes":
+            out += bytes(v)
+        elif kind == "i32[]":
+            out += struct.pack(f"<{len(v)}i", *v)
+        else:
+            out += struct.pack("<" + FIELD_FMT[kind], v)
+    return out
+
+
+def unpack_fields(fields: list, data: bytes) -> dict:
+    out, off = {}, 0
+    for name, kind in fields:
+        if kind == "bytes":
+            out[name], off = data[off:], len(data)
+        elif kind == "i32[]":
+            n = (len(data) - off) // 4
+            out[name], off = list(struct.unpack_from(f"<{n}i", data, off)), len(data)
+        else:
+            fmt = "<" + FIELD_FMT[kind]
+            (out[name],) = struct.unpack_from(fmt, data, off)
+            off += struct.calcsize(fmt)
+    if off != len(data):
+        raise FrameError(f"{len(data) - off} trailing bytes")
+    return out
+
+
+def encode_command(name: str, **args) -> tuple[int, bytes]:
+    """Command id and payload; q16/q8 fields take raw integers (use to_q16)."""
+    cmd = COMMANDS[name]
+    return cmd["id"], pack_fields(cmd["args"], args)
+
+
+def to_q16(x: float) -> int:
+    return round(x * 65536)
+
+
+# ---------------------------------------------------------------------------------------
+# Parameters.
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    id: int
+    type: str
+    unit: str
+    runtime: bool
+    min: float
+    max: float
+    default: float | str
+    values: tuple = ()
+    doc: str = ""
+
+    @property
+    def type_tag(self) -> int:
+        return PARAM_TYPES.index(self.type)
+
+    def to_raw(self, value) -> int:
+        if self.type == "enum":
+            return self.values.index(value) if isinstance(value, str) else int(value)
+        return max(-(1 << 31), min((1 << 31) - 1, round(value * PARAM_SCALE[self.type])))
+
+    def from_raw(self, raw: int):
+        if self.type == "enum":
+            return self.values[raw] if 0 <= raw < len(self.values) else raw
+        if self.type in ("u8", "i32"):
+            return raw
+        return raw / PARAM_SCALE[self.type]
+
+
+def params_from_schema(schema: dict) -> dict[str, Param]:
+    out = {}
+    for p in schema["param"]:
+        enum = p["type"] == "enum"
+        out[p["name"]] = Param(p["name"], p["id"], p["type"], p["unit"], p["runtime"],
+                               0 if enum else p["min"],
+                               len(p["values"]) - 1 if enum else p["max"],
+                               p["default"], tuple(p.get("values", ())), p["doc"])
+    return out
+
+
+PARAMS = params_from_schema(SCHEMA)
+
+
+def signal_mask(names) -> int:
+    return sum(1 << SIGNALS.index(n) for n in names)
+
+
+def fault_names(word: int) -> list[str]:
+    return [name for i, name in enumerate(FAULTS) if word >> i & 1]
+
+
+@dataclass
+class Telemetry:
+    seq: int
+    tick: int
+    dropped: int
+    values: dict  # signal name -> engineering value (q16 as float)
+    raw: dict     # signal name -> raw int
+
+
+def decode_telemetry(payload: bytes) -> Telemetry:
+    f = unpack_fields(MESSAGES[MSG_TELEMETRY]["fields"], payload)
+    names = [n for i, n in enumerate(SIGNALS) if f["mask"] >> i & 1]
+    if len(names) != len(f["values"]):
+        raise FrameError("telemetry mask does not match the values")
+    raw = dict(zip(names, f["values"], strict=True))
+    types = {s["name"]: s["type"] for s in SCHEMA["signal"]}
+    values = {n: v / FIELD_SCALE[types[n]] if types[n] in FIELD_SCALE else v
+              for n, v in raw.items()}
+    return Telemetry(f["seq"], f["tick"], f["dropped"], values, raw)
+
+
+# ---------------------------------------------------------------------------------------
+# Handshake check.
+
+def schema_diff(device: dict, host: dict) -> list[str]:
+    """Human-readable differences between two schema dictionaries."""
+    out = []
+    for key, label in (("param", "parameter"), ("command", "command"), ("signal", "signal"),
+                       ("fault", "fault"), ("can", "CAN frame")):
+        d = {x["name"]: x for x in device.get(key, [])}
+        h = {x["name"]: x for x in host.get(key, [])}
+        out += [f"{label} {n!r} only on the device" for n in sorted(d.keys() - h.keys())]
+        out += [f"{label} {n!r} only on the host" for n in sorted(h.keys() - d.keys())]
+        for n in sorted(d.keys() & h.keys()):
+            if d[n] != h[n]:
+                fields = sorted(k for k in d[n].keys() | h[n].keys()
+                                if d[n].get(k) != h[n].get(k))
+                out.append(f"{label} {n!r} differs in {', '.join(fields)}")
+    return out
+
+
+def check_identity(info: dict, dictionary: bytes) -> dict:
+    """Raise MismatchError naming every difference; return the device's schema."""
+    problems = []
+    if info["protocol_version"] != PROTOCOL_VERSION:
+        problems.append(f"protocol version {info['protocol_version']} on the device, "
+                        f"{PROTOCOL_VERSION} on the host")
+    if zlib.crc32(dictionary) != info["schema_hash"]:
+        problems.append("dictionary download corrupt (CRC-32 does not match the hash)")
+        raise MismatchError("; ".join(problems))
+    device = json.loads(dictionary)
+    if info["schema_hash"] != SCHEMA_HASH:
+        fw = info["firmware_version"]
+        problems.append(f"schema hash 0x{info['schema_hash']:08x} on the device "
+                        f"(firmware {fw >> 16}.{fw >> 8 & 0xFF}.{fw & 0xFF}), "
+                        f"0x{SCHEMA_HASH:08x} on the host")
+        problems += schema_diff(device, SCHEMA)
+    if problems:
+        raise MismatchError("refusing to command the device: " + "; ".join(problems))
+    return device
+
+
+# ---------------------------------------------------------------------------------------
+# Reliable client over any byte transport with read(n)/write(b) (pyserial works).
+
+class Client:
+    """One command in flight; acks matched by seq; retransmit with doubling timeout."""
+
+    def __init__(self, port, timeout: float = 0.025, max_timeout: float = 0.5, retries: int = 8):
+        self.port = port
+        self.timeout, self.max_timeout, self.retries = timeout, max_timeout, retries
+        self.seq = 0
+        self.reader = FrameReader()
+        self.acks: queue.Queue = queue.Queue()
+        self.telemetry: queue.Queue = queue.Queue(maxsize=100000)
+        self.retransmits = 0
+        self.device_schema = None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._read_loop, daemon=True)
+        self._thread.start()
+
+    def _read_loop(self):
+        while not self._stop.is_set():
+            try:
+                data = self.port.read(max(1, self.port.in_waiting))
+            except OSError:  # port closed or unplugged (SerialException): the reader ends
+                return
+            for seq, msg, payload in self.reader.feed(data):
+                if msg == MSG_ACK:
+                    self.acks.put((seq, payload))
+                elif msg == MSG_TELEMETRY:
+                    try:
+                        self.telemetry.put_nowait(decode_telemetry(payload))
+                    except queue.Full:
+                        pass
+
+    def close(self):
+        self._stop.set()
+        self._thread.join(timeout=1.0)
+
+    def raw_command(self, msg: int, payload: bytes = b"", name: str = "?") -> tuple[int, int, bytes]:
+        """Send reliably; returns (status, device tick, reply bytes)."""
+        self.seq = (self.seq + 1) & 0xFF
+        frame = encode_frame(self.seq, msg, payload)
+        timeout = self.timeout
+        for attempt in range(self.retries + 1):
+            if attempt:
+                self.retransmits += 1
+            self.port.write(frame)
+            deadline = time.monotonic() + timeout
+            while (left := deadline - time.monotonic()) > 0:
+                try:
+                    seq, ack = self.acks.get(timeout=left)
+                except queue.Empty:
+                    break
+                if seq == self.seq:
+                    f = unpack_fields(MESSAGES[MSG_ACK]["fields"], ack)
+                    return f["status"], f["tick"], f["reply"]
+            timeout = min(timeout * 2, self.max_timeout)
+        raise LinkError(f"{name}: no ack after {self.retries} retransmissions")
+
+    def command(self, name: str, **args) -> dict:
+        if self.device_schema is None and name != "identify":
+            raise MismatchError("identify first: the device has not been checked")
+        msg, payload = encode_command(name, **args)
+        status, tick, reply = self.raw_command(msg, payload, name)
+        if status:
+            raise DeviceError(name, status)
+        out = unpack_fields(COMMANDS[name]["reply"], reply)
+        out["tick"] = tick
+        return out
+
+    def connect(self) -> dict:
+        """Identify, download the dictionary, and check it against this host's schema."""
+        info = self.command("identify", offset=0)
+        blob = bytearray(info["chunk"])
+        while len(blob) < info["dict_len"]:
+            blob += self.command("identify", offset=len(blob))["chunk"]
+        self.device_schema = check_identity(info, bytes(blob))
+        return info
+
+    # Parameter helpers by name, in engineering units.
+    def get(self, name: str):
+        p = PARAMS[name]
+        return p.from_raw(self.command("param_get", id=p.id)["value"])
+
+    def set(self, name: str, value) -> None:
+        p = PARAMS[name]
+        self.command("param_set", id=p.id, type=p.type_tag, value=p.to_raw(value))
+
+    def pump(self, seconds: float, until=None, heartbeat: float = 0.05) -> list[Telemetry]:
+        """Keep the link alive with heartbeats and collect telemetry for up to seconds,
+        or until until(telemetry) is true (that frame is the last one returned)."""
+        out: list[Telemetry] = []
+        deadline = time.monotonic() + seconds
+        next_beat = 0.0
+        while (now := time.monotonic()) < deadline:
+            if heartbeat and now >= next_beat:
+                self.command("heartbeat")
+                next_beat = now + heartbeat
+            try:
+                t = self.telemetry.get(timeout=min(heartbeat or 0.05, max(deadline - now, 0)))
+            except queue.Empty:
+                continue
+            out.append(t)
+            if until and until(t):
+                break
+        return out
+
+    def wait_telemetry(self, predicate, timeout: float = 2.0) -> Telemetry:
+        deadline = time.monotonic() + timeout
+        while (left := deadline - time.monotonic()) > 0:
+            try:
+                t = self.telemetry.get(timeout=left)
+            except queue.Empty:
+                break
+            if predicate(t):
+                return t
+        raise TimeoutError("no matching telemetry")
+
+
+# ---------------------------------------------------------------------------------------
+# CAN frames: 11-bit id = node_id << 5 | cmd, 8 data bytes.
+
+def can_id(node: int, name: str) -> int:
+    return node << 5 | CAN_FRAMES[name]["cmd"]
+
+
+def encode_can(name: str, **fields) -> bytes:
+    return pack_fields(CAN_FRAMES[name]["fields"], fields).ljust(8, b"\x00")
+
+
+def decode_can(arbitration_id: int, data: bytes) -> tuple[int, str, dict]:
+    """(node, frame name, fields) of a received frame."""
+    cmd = arbitration_id & 0x1F
+    frame = next((c for c in CAN_FRAMES.values() if c["cmd"] == cmd), None)
+    if frame is None or len(data) != 8:
+        raise FrameError(f"unknown CAN frame 0x{arbitration_id:03x}")
+    size = sum(struct.calcsize(FIELD_FMT[t]) for _, t in frame["fields"])
+    return arbitration_id >> 5, frame["name"], unpack_fields(frame["fields"], data[:size])
+
+
+__all__ = [
+    "DICTIONARY",
+    "PARAMS",
+    "Client",
+    "DeviceError",
+    "FrameError",
+    "LinkError",
+    "MismatchError",
+    "can_id",
+    "decode_can",
+    "decode_frame",
+    "encode_can",
+    "encode_frame",
+]

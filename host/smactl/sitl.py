@@ -1,0 +1,129 @@
+"""Run the native SITL (build/native/sitl) and serve external plants to it in lockstep.
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+
+docs/external-plant.md specifies the lockstep interface that serve_external_plant speaks.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import socket
+import struct
+import subprocess
+import tempfile
+from typing import Self
+
+import serial
+
+from smactl.protocol import Client
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+SITL = ROOT / "build" / "native" / "sitl"
+HELLO = b"SMAX" + struct.pack("<HH", 1, 0)
+
+
+def write_plant_params(path: str | os.PathLike, **overrides: float) -> None:
+    """The simulated rig's parameters (sim/params.toml) as the SITL's flat file."""
+    from smactl.plant import RigParams  # needs the compiled plant extension
+
+    p = RigParams.from_file(**overrides)
+    lines = [f"plant.{k} = {v!r}" for k, v in p.plant.items()]
+    lines += [f"rig.{k} = {v!r}" for k, v in p.rig.items() if k != "seed"]
+    lines.append(f"rig.noise_rms = {p.noise_rms()!r}")
+    pathlib.Path(path).write_text("\n".join(lines) + "\n")
+
+
+class Sitl:
+    """One SITL process; args are extra command-line options (see `sitl --help`)."""
+
+    def __init__(self, *args: str, plant_params: str | None = None, external: str | None = None):
+        self._tmp = tempfile.TemporaryDirectory()
+        cmd = [str(SITL), *args]
+        if external:
+            cmd += ["--external-plant", external]
+        else:
+            if plant_params is None:
+                plant_params = os.path.join(self._tmp.name, "plant.txt")
+                write_plant_params(plant_params)
+            cmd += ["--plant-params", plant_params]
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                     text=True)
+        self.uart = self.can = None
+        for line in self.proc.stdout:
+            words = line.split()
+            if line.startswith("UART pty"):
+                self.uart = words[2]
+            elif line.startswith("UART tcp"):
+                self.uart = "socket://" + words[2]
+            elif line.startswith("CAN slcan pty"):
+                self.can = words[3]
+            elif line.startswith("SITL ready"):
+                break
+        else:
+            raise RuntimeError("SITL failed to start: " + self.proc.stderr.read())
+        self.clients: list[Client] = []
+
+    def client(self, connect: bool = True) -> Client:
+        exclusive = {} if self.uart.startswith("socket://") else {"exclusive": True}
+        c = Client(serial.serial_for_url(self.uart, timeout=0.05, **exclusive))
+        self.clients.append(c)
+        if connect:
+            c.connect()
+        return c
+
+    def wait(self, timeout: float = 30.0) -> int:
+        return self.proc.wait(timeout=timeout)
+
+    def stop(self) -> str:
+        """Terminate (SIGTERM, files are closed cleanly) and return stderr."""
+        for c in self.clients:
+            c.close()
+            c.port.close()
+        if self.proc.poll() is None:
+            self.proc.terminate()
+        _, err = self.proc.communicate(timeout=10)
+        self._tmp.cleanup()
+        return err
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+def serve_external_plant(listener: socket.socket, plant) -> int:
+    """Accept one SITL and run it in lockstep: plant(dac_code) -> adc_code once per tick.
+
+    Returns the number of ticks served when the SITL closes the connection.
+    """
+    conn, _ = listener.accept()
+    with conn:
+        if conn.family == socket.AF_INET:
+            conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        f = conn.makefile("rwb", buffering=0)
+        if _read_exact(f, 8) != HELLO:
+            raise ConnectionError("not an smactl SITL (bad hello)")
+        f.write(HELLO)
+        ticks = 0
+        try:
+            while (m := _read_exact(f, 8)) is not None:
+                tick, dac, _flags = struct.unpack("<IHH", m)
+                f.write(struct.pack("<IHH", tick, int(plant(dac)) & 0xFFFF, 0))
+                ticks += 1
+        except (ConnectionResetError, BrokenPipeError):
+            pass  # the SITL was stopped mid-tick: the session ends like at end-of-file
+        return ticks
+
+
+def _read_exact(f, n: int) -> bytes | None:
+    buf = b""
+    while len(buf) < n:
+        chunk = f.read(n - len(buf))
+        if not chunk:
+            return None
+        buf += chunk
+    return buf

@@ -1,0 +1,90 @@
+"""SITL CAN over slcan on a pty with python-can: heartbeat, parameters, state, estop, DBC.
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+"""
+
+import pathlib
+import time
+
+import can
+import cantools
+import pytest
+from smactl import protocol as p
+from smactl.sitl import Sitl
+
+DBC = pathlib.Path(__file__).resolve().parents[1] / "firmware/app/generated/smactl.dbc"
+NODE = p.PARAMS["can_node_id"].default
+
+
+@pytest.fixture
+def bus():
+    with Sitl("--realtime", "--uart", "none", "--can", "pty") as s:
+        b = can.Bus(interface="slcan", channel=s.can, bitrate=500000, sleep_after_open=0)
+        yield b
+        b.shutdown()
+
+
+def receive(bus, name, timeout=1.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        m = bus.recv(timeout=0.05)
+        if m is not None and m.arbitration_id == p.can_id(NODE, name):
+            return m
+    raise TimeoutError(name)
+
+
+def fields(m):
+    return p.decode_can(m.arbitration_id, bytes(m.data))[2]
+
+
+def send(bus, name, **fields):
+    bus.send(can.Message(arbitration_id=p.can_id(NODE, name), data=p.encode_can(name, **fields),
+                         is_extended_id=False))
+
+
+def test_heartbeat_decodes_with_the_dbc(bus):
+    db = cantools.database.load_file(str(DBC))
+    m = receive(bus, "heartbeat")
+    assert len(m.data) == 8 and not m.is_extended_id
+    decoded = db.decode_message(m.arbitration_id, m.data)
+    assert decoded["state"] == p.STATES.index("disarmed") and decoded["fault"] == 0
+    t0 = m.timestamp
+    m2 = receive(bus, "heartbeat")
+    assert 0.05 < m2.timestamp - t0 < 0.3  # can_heartbeat_ms = 100
+
+
+def test_generic_parameter_access(bus):
+    lam = p.PARAMS["lambda1"]
+    send(bus, "param_write", id=lam.id, type=lam.type_tag, reserved=0, value=lam.to_raw(6.5))
+    ans = fields(receive(bus, "param_value"))
+    assert ans == {"id": lam.id, "type": lam.type_tag, "status": 0, "value": lam.to_raw(6.5)}
+    send(bus, "param_write", id=lam.id, type=lam.type_tag, reserved=0, value=lam.to_raw(5000))
+    ans = fields(receive(bus, "param_value"))
+    assert p.ERRORS[ans["status"]] == "out_of_range" and ans["value"] == lam.to_raw(6.5)
+    send(bus, "param_read", id=p.PARAMS["i_max"].id)
+    assert fields(receive(bus, "param_value"))["value"] == p.to_q16(2.0)
+
+
+def test_state_requests_telemetry_and_estop(bus):
+    send(bus, "param_write", id=p.PARAMS["can_telem_ms"].id, type=p.PARAMS["can_telem_ms"].type_tag,
+         reserved=0, value=10)
+    receive(bus, "param_value")
+    send(bus, "setpoint", angle=p.to_q16(18))
+    send(bus, "set_state", action=1)  # arm
+    send(bus, "set_state", action=2)  # run
+    deadline = time.monotonic() + 1
+    while time.monotonic() < deadline:
+        send(bus, "set_state", action=2)  # also feeds the link watchdog
+        hb = fields(receive(bus, "heartbeat"))
+        if hb["state"] == p.STATES.index("running"):
+            break
+    assert hb["state"] == p.STATES.index("running")
+    assert fields(receive(bus, "telem_angle"))["theta_d"] == p.to_q16(18)
+    bus.send(can.Message(arbitration_id=p.can_id(NODE, "estop"), data=bytes(8),
+                         is_extended_id=False))
+    for _ in range(5):
+        hb = fields(receive(bus, "heartbeat"))
+        if hb["state"] == p.STATES.index("fault"):
+            break
+    assert p.fault_names(hb["fault"]) == ["estop"]

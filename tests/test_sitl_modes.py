@@ -1,0 +1,125 @@
+"""SITL modes and laws: hold, on-board trajectories, streamed setpoints, bumpless switching.
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+"""
+
+import itertools
+
+import pytest
+from smactl import protocol as p
+from smactl.sitl import Sitl
+
+SIGNALS = ["theta_d", "theta", "u", "state", "fault", "mode"]
+
+
+@pytest.fixture
+def client():
+    with Sitl("--realtime") as s:
+        c = s.client()
+        c.set("telem_signals", p.signal_mask(SIGNALS))
+        c.set("telem_decimation", 1)
+        yield c
+
+
+def test_current_is_zero_unless_running(client):
+    c = client
+    c.command("hold", angle=p.to_q16(30))
+    frames = c.pump(0.1)
+    c.command("arm")
+    frames += c.pump(0.1)
+    assert all(f.values["u"] == 0 for f in frames)
+    c.command("run")
+    frames = c.pump(0.3)
+    assert any(f.values["u"] > 0 for f in frames)
+    c.command("stop")
+    c.pump(0.02)
+    assert all(f.values["u"] == 0 for f in c.pump(0.1))
+
+
+def test_trajectory_queue_plays_quintic_moves(client):
+    c = client
+    c.set("mode", "traj")
+    start = c.pump(0.05)[-1].values["theta"]
+    c.command("hold", angle=p.to_q16(start))
+    assert c.command("traj_append", to=p.to_q16(start + 2), ticks=200)["count"] == 1
+    assert c.command("traj_append", to=p.to_q16(start), ticks=200)["count"] == 2
+    c.command("arm")
+    c.command("run")
+    frames = c.pump(0.6)
+    ref = [f.values["theta_d"] for f in frames if f.values["state"] == 2]
+    assert max(ref) == pytest.approx(start + 2, abs=1e-3)
+    assert ref[-1] == pytest.approx(start, abs=1e-3)
+    # Quintic: the reference is smooth; no step larger than 15 mdeg per tick for 2 deg/200 ms.
+    assert max(abs(a - b) for a, b in itertools.pairwise(ref)) < 0.02
+
+
+def test_paper_preset_starts_at_20_deg(client):
+    c = client
+    c.command("traj_preset", speed=2)
+    with pytest.raises(p.DeviceError, match="bad_argument"):
+        c.command("traj_preset", speed=3)
+    assert c.command("traj_start")["ticks"] == 6000
+    c.set("mode", "traj")
+    c.command("arm")
+    c.command("run")
+    assert c.pump(0.05)[-1].values["theta_d"] == pytest.approx(20.0, abs=0.01)
+
+
+def test_stream_buffers_with_device_timestamps_and_underrun_policy(client):
+    c = client
+    c.set("mode", "stream")
+    c.command("arm")
+    c.command("run")
+    now = c.command("heartbeat")["tick"]
+    start = now + 50
+    angles = [p.to_q16(12 + 0.001 * i) for i in range(48)]
+    assert c.command("stream", start_tick=start, angles=angles)["free"] == 256 - 48
+    with pytest.raises(p.DeviceError, match="stream_late"):  # a gap
+        c.command("stream", start_tick=start + 49, angles=angles)
+    c.command("stream", start_tick=start + 48, angles=angles)
+    with pytest.raises(p.DeviceError, match="stream_late"):  # the past
+        c.command("stream", start_tick=start, angles=angles[:1])
+    frames = c.pump(0.3)
+    played = {f.tick: f.raw["theta_d"] for f in frames if start <= f.tick < start + 96}
+    for tick, value in played.items():
+        assert value == angles[(tick - start) % 48]
+    # Policy hold: after the stream ran dry the last setpoint holds, no fault.
+    assert frames[-1].raw["theta_d"] == angles[-1] and frames[-1].values["fault"] == 0
+    c.set("mode", "hold")
+    c.set("mode", "stream")  # a new stream: not dry until its first setpoint has played
+    c.set("stream_underrun", "fault")
+    now = c.command("heartbeat")["tick"]
+    c.command("stream", start_tick=now + 20, angles=angles[:5])
+    frames = c.pump(1.0, until=lambda t: t.values["fault"] != 0)
+    assert p.fault_names(frames[-1].values["fault"]) == ["stream_underrun"]
+    assert frames[-1].tick == now + 25 and frames[-1].values["u"] == 0
+
+
+@pytest.mark.parametrize("law", ["lsmc", "pid"])
+def test_law_switch_is_bumpless(client, law):
+    c = client
+    c.command("hold", angle=p.to_q16(15))
+    c.command("arm")
+    c.command("run")
+    c.pump(1.5)
+    c.set("law", law)
+    frames = c.pump(0.1)
+    u = [f.values["u"] for f in frames]
+    assert max(abs(a - b) for a, b in itertools.pairwise(u)) <= 0.0201  # never more than the slew
+    c.set("law", "tdesmc")
+    frames = c.pump(0.1)
+    u = [f.values["u"] for f in frames]
+    assert max(abs(a - b) for a, b in itertools.pairwise(u)) <= 0.0201
+
+
+def test_runtime_gain_change_while_running(client):
+    c = client
+    c.command("hold", angle=p.to_q16(15))
+    c.command("arm")
+    c.command("run")
+    c.pump(0.5)
+    c.set("lambda1", 4.0)
+    c.set("mbar", 0.0008)
+    assert c.get("lambda1") == 4.0
+    assert c.pump(0.05)[-1].values["state"] == 2
