@@ -4,11 +4,9 @@ Copyright (C) 2026 smactl authors
 SPDX-License-Identifier: MIT
 """
 
-import pathlib
 import sys
 
 import cffi
-
 from smactl.native_build import CORE, CORE_CDEF, ROOT, compile_into_package
 
 SIM = ROOT / "sim"

@@ -12,6 +12,6 @@ from conftest import ROOT, SANITIZE, build_c_test
 def test_extreme_inputs_stay_defined_and_limited(core_sources):
     exe = build_c_test("core_edges", [ROOT / "tests/c/core_edges.c", *core_sources],
                        ["-O1", *SANITIZE])
-    result = subprocess.run([exe], capture_output=True, text=True)
+    result = subprocess.run([exe], capture_output=True, text=True, check=False)
     assert result.returncode == 0, result.stderr
     assert "all checks passed" in result.stdout

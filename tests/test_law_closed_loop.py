@@ -6,10 +6,9 @@ SPDX-License-Identifier: MIT
 
 import numpy as np
 import pytest
-
+from smactl._native._smacore import ffi, lib
 from smactl.core import Law, Measurement, PidGains, TdesmcGains, from_q8, from_q16, to_q16
 from smactl.reference import reference_of
-from smactl._native._smacore import ffi, lib
 
 # theta'' = GAIN u - DAMPING theta' - STIFFNESS theta: 40 deg per A at rest, J/alpha = 5e-4.
 GAIN, DAMPING, STIFFNESS = 2000.0, 20.0, 50.0

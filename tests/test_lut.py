@@ -9,7 +9,6 @@ import subprocess
 
 import numpy as np
 import pytest
-
 from conftest import CORE, ROOT, build_c_test
 from smactl._native._smacore import ffi, lib
 

@@ -5,7 +5,6 @@ SPDX-License-Identifier: MIT
 """
 
 import numpy as np
-
 from smactl.pso import minimise
 
 

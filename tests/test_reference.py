@@ -14,7 +14,6 @@ import math
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
 from smactl.core import (
     Q8,
     Q16,
@@ -46,14 +45,14 @@ limits = st.builds(
     u_max=st.floats(0.5, 2.0),
     slew_per_s=st.one_of(st.just(0.0), st.floats(1.0, 100.0)),
 )
-tde_common = dict(
-    lambda1=st.floats(0.5, 50.0),
-    lambda2=st.floats(0.5, 50.0),
-    mbar=st.floats(1e-5, 2.5e-3),  # above 2^-9 the firmware clamps, like the reference
-    eta_hz=st.one_of(st.just(0.0), st.floats(5.0, 100.0)),
-    meas=measurements,
-    limit=limits,
-)
+tde_common = {
+    "lambda1": st.floats(0.5, 50.0),
+    "lambda2": st.floats(0.5, 50.0),
+    "mbar": st.floats(1e-5, 2.5e-3),  # above 2^-9 the firmware clamps, like the reference
+    "eta_hz": st.one_of(st.just(0.0), st.floats(5.0, 100.0)),
+    "meas": measurements,
+    "limit": limits,
+}
 gains = st.one_of(
     st.builds(TdesmcGains, k=st.floats(0.1, 5.0), **tde_common),
     st.builds(LsmcGains, **tde_common),
@@ -141,7 +140,7 @@ def run_pair(g, rest: tuple[float, float], seq):
     bound = Bound(law, ref)
     worst = 0.0
     for theta_d, vel_d, acc_d, delta in seq:
-        q = (to_q16(theta_d), to_q16(vel_d), int(round(acc_d * Q8)), to_q16(angle0 + delta))
+        q = (to_q16(theta_d), to_q16(vel_d), round(acc_d * Q8), to_q16(angle0 + delta))
         u_c = from_q16(law.step_raw(*q))
         u_r = ref.step(from_q16(q[0]), from_q16(q[1]), from_q8(q[2]), from_q16(q[3]))
         tol = bound.step(ref.error_rate, acc_d + abs(ref.error_rate) * RATE_HZ, ref.error)

@@ -6,7 +6,6 @@ SPDX-License-Identifier: MIT
 
 import numpy as np
 import pytest
-
 from smactl._native._smacore import ffi, lib
 from smactl.core import from_q8, from_q16, to_q16
 

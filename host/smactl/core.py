@@ -21,11 +21,11 @@ Q31 = 1 << 31
 
 
 def to_q16(x: float) -> int:
-    return int(round(x * Q16))
+    return round(x * Q16)
 
 
 def to_q31(x: float) -> int:
-    return min(int(round(x * Q31)), Q31 - 1)
+    return min(round(x * Q31), Q31 - 1)
 
 
 def from_q16(x: int) -> float:

@@ -171,18 +171,18 @@ def _report(r: dict) -> str:
         _table("Table 2: RMS tracking error [deg]", rows_rms, SPEEDS), "",
         _table("Table 3: maximum tracking error [deg]", rows_max, SPEEDS), "",
         "Table 4: TDE-HTSMC RMS error on mid speed [deg]      ours     paper",
-        f"  no load                                       {load['no_load']['rms_deg']:8.4f}"
-        f"  {PAPER['load']['no_load']:8.4f}",
-        f"  added load (+118 %)                           {load['added_load']['rms_deg']:8.4f}"
-        f"  {PAPER['load']['added_load']:8.4f}",
-        f"  control input rise [A]                        {load['added_load']['delta_u_A']:8.4f}"
-        f"  {PAPER['load']['delta_u_A']:8.4f}", "",
-        "TDE-HTSMC / PID RMS: " + ", ".join(f"{s} {x:.1%}" for s, x in zip(SPEEDS, ratio))
-        + " (paper: 8-12 %)",
-        f"m-bar by the paper's rule: {r['tdesmc_params']['mbar']:.3g} A/(deg/s^2); "
-        f"PSO PID gains: " + ", ".join(f"{k} {v:.4g}" for k, v in r["pid_gains"].items()),
-        f"plain paper form (no extra filtering, m-bar 0.001) on mid: RMS "
-        f"{r['plain_paper_form']['rms_deg']:.3f} deg, input noise "
-        f"{r['plain_paper_form']['input_noise_A'] * 1000:.0f} mA",
+        (f"  no load                                       {load['no_load']['rms_deg']:8.4f}"
+         f"  {PAPER['load']['no_load']:8.4f}"),
+        (f"  added load (+118 %)                           {load['added_load']['rms_deg']:8.4f}"
+         f"  {PAPER['load']['added_load']:8.4f}"),
+        (f"  control input rise [A]                        "
+         f"{load['added_load']['delta_u_A']:8.4f}  {PAPER['load']['delta_u_A']:8.4f}"), "",
+        ("TDE-HTSMC / PID RMS: " + ", ".join(f"{s} {x:.1%}" for s, x in zip(SPEEDS, ratio))
+         + " (paper: 8-12 %)"),
+        (f"m-bar by the paper's rule: {r['tdesmc_params']['mbar']:.3g} A/(deg/s^2); "
+         "PSO PID gains: " + ", ".join(f"{k} {v:.4g}" for k, v in r["pid_gains"].items())),
+        (f"plain paper form (no extra filtering, m-bar 0.001) on mid: RMS "
+         f"{r['plain_paper_form']['rms_deg']:.3f} deg, input noise "
+         f"{r['plain_paper_form']['input_noise_A'] * 1000:.0f} mA"),
     ]
     return "\n".join(lines)
