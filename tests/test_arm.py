@@ -13,7 +13,7 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "firmware" / "tools"))
-from callgraph import Program, read_program
+from callgraph import Program, reach, read_program
 from check_integer_only import STEP_FUNCTIONS, check_no_float, check_step_path
 
 ARM_DIR = ROOT / "build" / "arm"
@@ -50,6 +50,17 @@ def core() -> Program:
 @needs_arm_gcc
 def test_step_functions_use_no_division_and_no_float(core):
     assert check_step_path(core, STEP_FUNCTIONS) == []
+
+
+@needs_arm_gcc
+def test_application_tick_uses_no_division_and_no_float(core):
+    """The 1 kHz app_tick, down to the HAL calls that belong to the port."""
+    app = read_objects(*sorted((ARM_DIR / "core").glob("*.o")),
+                       *sorted((ARM_DIR / "app").rglob("*.o")))
+    walk = check_step_path(app, ["app_tick"], boundary="hal_")
+    assert walk == []
+    assert check_no_float(app) == []
+    assert "tdesmc_step" in reach(app, ["app_tick"]).functions
 
 
 @needs_arm_gcc

@@ -19,6 +19,9 @@ ARM_CFLAGS := $(ARM_ARCH) -O2 $(CSTD) $(CWARN) -ffunction-sections -fdata-sectio
 ARM_DIR := $(BUILD)/arm
 ARM_OBJ := $(patsubst firmware/core/%.c,$(ARM_DIR)/core/%.o,$(CORE_SRC))
 ARM_LIB := $(ARM_DIR)/libsmacore.a
+# The application, built for the same target so that its 1 kHz path is checked too.
+ARM_APP_SRC := $(wildcard firmware/app/*.c) firmware/app/generated/proto.c
+ARM_APP_OBJ := $(patsubst %.c,$(ARM_DIR)/app/%.o,$(ARM_APP_SRC))
 
 # Bare-metal images for mps2-an386 (QEMU) and Unicorn: our startup, semihosting and
 # linker script, newlib only for memcpy/memset, libgcc for init-time 64-bit division.
@@ -52,15 +55,21 @@ $(ARM_DIR)/tests/%.o: $(ARM_TEST_DIR)/%.c $(wildcard $(ARM_TEST_DIR)/*.h) $(CORE
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(ARM_CFLAGS) -Ifirmware/core -c $< -o $@
 
+$(ARM_DIR)/app/%.o: %.c $(CORE_HDR) $(wildcard firmware/app/*.h firmware/hal/*.h) | arm-toolchain
+	@mkdir -p $(dir $@)
+	$(ARM_CC) $(ARM_CFLAGS) -Ifirmware -Ifirmware/app -Ifirmware/core -c $< -o $@
+
 $(ARM_LIB): $(ARM_OBJ)
 	rm -f $@
 	$(ARM_AR) rcs $@ $^
 
-arm: $(ARM_LIB)
+arm: $(ARM_LIB) $(ARM_APP_OBJ)
 
 # The integer-only proof on its own; tests/test_arm.py runs it as well.
-arm-check: $(ARM_LIB)
+arm-check: $(ARM_LIB) $(ARM_APP_OBJ)
 	$(PYTHON) firmware/tools/check_integer_only.py --objdump $(ARM_OBJDUMP) $(ARM_OBJ)
+	$(PYTHON) firmware/tools/check_integer_only.py --objdump $(ARM_OBJDUMP) \
+	    --roots app_tick --boundary hal_ $(ARM_OBJ) $(ARM_APP_OBJ)
 
 $(ARM_GOLDEN_ELF): $(ARM_DIR)/tests/golden.o $(ARM_DIR)/tests/golden_target.o $(ARM_RUNTIME_OBJ) $(ARM_LIB) $(ARM_LDSCRIPT)
 	$(ARM_CC) $(ARM_LDFLAGS) $(filter %.o %.a,$^) -o $@

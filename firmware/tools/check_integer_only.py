@@ -47,8 +47,12 @@ def instruction_problems(mnemonics: list[str], division_allowed: bool) -> list[s
     return problems
 
 
-def check_step_path(program: Program, roots: list[str]) -> list[str]:
-    """Violations on the call graph below roots, each with its call chain."""
+def check_step_path(program: Program, roots: list[str], boundary: str | None = None) -> list[str]:
+    """Violations on the call graph below roots, each with its call chain.
+
+    Externals named with the boundary prefix (the HAL, "hal_") belong to a port and are
+    checked with that port's objects, so here they end the walk without a violation.
+    """
     walk = reach(program, roots)
     violations = []
     for name, chain in walk.functions.items():
@@ -56,7 +60,8 @@ def check_step_path(program: Program, roots: list[str]) -> list[str]:
             violations.append(f"{' -> '.join(chain)}: {problem}")
     for symbol, chain in walk.externals.items():
         problem = classify_symbol(symbol)
-        if problem is None and not HARMLESS_EXTERNALS.match(symbol):
+        at_boundary = boundary is not None and symbol.startswith(boundary)
+        if problem is None and not HARMLESS_EXTERNALS.match(symbol) and not at_boundary:
             problem = "call outside the checked objects"
         if problem is not None:
             violations.append(f"{' -> '.join(chain)}: {problem}")
@@ -80,10 +85,12 @@ def main() -> int:
     parser.add_argument("objects", nargs="+")
     parser.add_argument("--objdump", default="arm-none-eabi-objdump")
     parser.add_argument("--roots", default=",".join(STEP_FUNCTIONS))
+    parser.add_argument("--boundary", help="prefix of external functions that end the walk")
     args = parser.parse_args()
     program = read_program(args.objdump, args.objects)
     roots = args.roots.split(",")
-    violations = sorted(set(check_step_path(program, roots) + check_no_float(program)))
+    violations = check_step_path(program, roots, args.boundary) + check_no_float(program)
+    violations = sorted(set(violations))
     for violation in violations:
         print(violation, file=sys.stderr)
     if not violations:

@@ -22,10 +22,12 @@ PAPER_SPEEDS = {"low": 0, "mid": 1, "high": 2}
 # The paper's PSO-PID gains read as volts per degree, times the 0.4 A/V converter.
 PAPER_PID = {"kp": 9.92 * 0.4, "ki": 0.3947 * 0.4, "kd": 0.3987 * 0.4,
              "prefilter_order": 1, "delay": 1, "deriv_cutoff": 20.0}
-# The paper's TDE-HTSMC settings with the measurement chain this rig needs.
+# The paper's TDE-HTSMC gains with the measurement chain this rig needs
+# (docs/measurement-chain.md): one 5 Hz prefilter section, differences over n = 8
+# samples, a 20 Hz low-pass on eta-hat. m-bar is then set by tune.tune_mbar.
 PAPER_TDESMC = {"lambda1": 8.0, "lambda2": 8.0, "k": 1.0, "mbar": 0.001,
-                "prefilter_order": 2, "prefilter_cutoff": 15.0, "delay": 8,
-                "eta_cutoff": 5.0}
+                "prefilter_order": 1, "prefilter_cutoff": 5.0, "delay": 8,
+                "eta_cutoff": 20.0}
 # Eq. (14) as printed: the paper's first-order LPF only, delay 1, no filter on eta-hat.
 PLAIN_PAPER_TDESMC = {"lambda1": 8.0, "lambda2": 8.0, "k": 1.0, "mbar": 0.001,
                       "prefilter_order": 1, "delay": 1, "eta_cutoff": None}

@@ -66,7 +66,7 @@ def _provenance(seed: int, gains: dict) -> dict:
         "gains": gains,
         "python": platform.python_version(),
         "numpy": np.__version__,
-        "noise_criterion": {"window_s": tune.NOISE_WINDOW_S,
+        "noise_criterion": {"input_above_hz": tune.NOISE_CUTOFF_HZ,
                             "threshold_A": tune.NOISE_THRESHOLD_A},
     }
 

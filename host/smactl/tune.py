@@ -17,20 +17,19 @@ PID_TRAJECTORIES = ("low", "mid", "high")
 # PSO box in firmware units: Kp [A/deg], Ki [A/(deg s)], Kd [A s/deg].
 PID_LOWER, PID_UPPER = (0.0, 0.0, 0.0), (10.0, 4.0, 1.0)
 
-# The input-noise criterion of the m-bar rule (docs/measurement-chain.md): RMS of u
-# minus its 100 ms moving average, i.e. what the loop adds above about 4 Hz, where
-# the wire's thermal lag (2.4 s) can no longer follow. The threshold is 1 % of the
-# 2 A range.
-NOISE_WINDOW_S = 0.1
-NOISE_THRESHOLD_A = 0.02
+# The noise criterion of the m-bar rule (docs/measurement-chain.md): the RMS of the
+# control input above NOISE_CUTOFF_HZ, where the wire's 2.4 s thermal lag no longer
+# follows and current only chatters. The threshold is 5 % of the 2 A range.
+NOISE_CUTOFF_HZ = 5.0
+NOISE_THRESHOLD_A = 0.1
 MBAR_SWEEP = tuple(float(m) for m in np.geomspace(1e-5, 1.95e-3, 17))
 
 
 def input_noise(u: np.ndarray, rate_hz: int = closed_loop.CTRL_RATE_HZ) -> float:
-    """RMS [A] of u minus its centred NOISE_WINDOW_S moving average (edges excluded)."""
-    n = int(NOISE_WINDOW_S * rate_hz)
-    smooth = np.convolve(u, np.ones(n) / n, mode="valid")
-    return float(np.sqrt(np.mean((u[n // 2 : n // 2 + smooth.size] - smooth) ** 2)))
+    """RMS [A] of u above NOISE_CUTOFF_HZ (an ideal high-pass by FFT)."""
+    spectrum = np.fft.rfft(u)
+    spectrum[np.fft.rfftfreq(u.size, 1.0 / rate_hz) < NOISE_CUTOFF_HZ] = 0
+    return float(np.sqrt(np.mean(np.fft.irfft(spectrum, u.size) ** 2)))
 
 
 def pid_cost(gains: np.ndarray, seed: int, fixed: Mapping[str, float]) -> float:
