@@ -42,5 +42,14 @@ $(NATIVE_DIR)/%: tests/fuzz/%.c $(ASAN_OBJ)
 
 APP_TARGETS := $(NATIVE_DIR)/sitl $(NATIVE_DIR)/fuzz_frames $(NATIVE_DIR)/test_store \
                $(NATIVE_DIR)/vectors
+
+# The same harness as a coverage-guided libFuzzer target, where clang and its runtime exist.
+LIBFUZZER := $(NATIVE_DIR)/fuzz_frames_libfuzzer
+$(LIBFUZZER): tests/fuzz/fuzz_frames.c $(ASAN_LIB_SRC) $(APP_HDR) $(PORT_HDR) $(CORE_HDR)
+	clang $(CSTD) $(CWARN) -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+	    -DSMACTL_LIBFUZZER $(APP_INC) -Itests/fuzz $(filter %.c,$^) -lm -o $@
+ifneq ($(shell command -v clang 2>/dev/null),)
+APP_TARGETS += $(LIBFUZZER)
+endif
 .PHONY: generate
 .SECONDARY: $(ASAN_OBJ)
