@@ -2,21 +2,43 @@
 
 Copyright (C) 2026 smactl authors
 SPDX-License-Identifier: MIT
+
+Only argparse loads for `smactl --help`; commands.py (and through it pyserial, numpy,
+python-can, matplotlib) loads when a command runs. docs/cli.md is the manual.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 # Exit codes, one per kind of failure (docs/cli.md).
-EXIT_OK, EXIT_USAGE, EXIT_ERROR = 0, 2, 1
+EXIT_OK, EXIT_ERROR, EXIT_USAGE = 0, 1, 2
+EXIT_NO_DEVICE, EXIT_BUSY, EXIT_VANISHED, EXIT_MISMATCH = 3, 4, 5, 6
+EXIT_PARAM, EXIT_FAULT, EXIT_TIMEOUT, EXIT_REFUSED, EXIT_INTERRUPTED = 7, 8, 9, 10, 130
+PARAM_ERRORS = ("out_of_range", "unknown_param", "wrong_type", "not_while_running")
 
 
 def _experiment(args: argparse.Namespace) -> int:
+    if args.via == "sitl":
+        from smactl import via_sitl
+
+        return via_sitl.run_paper(args)
     from smactl import experiment
 
     return experiment.run_paper(args)
+
+
+def _command(name: str):
+    """A handler that imports commands.py only when the command runs."""
+
+    def handler(args: argparse.Namespace) -> int:
+        from smactl import commands
+
+        return getattr(commands, name)(args)
+
+    return handler
 
 
 def _characterize(args: argparse.Namespace) -> int:
@@ -29,7 +51,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="smactl", description="Command, tune, log and simulate the smactl SMA controller.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    parser.add_argument("-d", "--device", default=os.environ.get("SMACTL_DEVICE"),
+                        help="sim, a serial path, a pyserial URL (socket://HOST:PORT) or "
+                             "can:INTERFACE:CHANNEL[:NODE] (default: $SMACTL_DEVICE)")
+    parser.add_argument("--bitrate", type=int, default=500000, help="CAN bitrate")
     sub = parser.add_subparsers(dest="command", required=True)
+    _device_commands(sub)
 
     exp = sub.add_parser("experiment", help="rerun the paper's experiments on the simulated rig")
     exp_sub = exp.add_subparsers(dest="which", required=True)
@@ -39,14 +66,88 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--jobs", type=int, default=0, help="worker processes (0 = all cores)")
     paper.add_argument("--pso-iterations", type=int, default=100,
                        help="PSO iterations (paper: 100)")
+    paper.add_argument("--via", choices=("inprocess", "sitl"), default="inprocess",
+                       help="sitl: run the paper's gains through the firmware app, protocol "
+                            "and pty in lockstep, beside the in-process loop")
+    paper.add_argument("--speeds", nargs="+", choices=("low", "mid", "high"),
+                       default=["low", "mid", "high"], help="trajectories for --via sitl")
     paper.set_defaults(func=_experiment)
 
-    sim = sub.add_parser("sim", help="the simulated rig")
-    sim_sub = sim.add_subparsers(dest="which", required=True)
+    sim = sub.add_parser("sim", help="start the SITL and print its endpoints (until Ctrl-C), "
+                                     "or characterize the simulated rig")
+    sim.add_argument("--nvm", help="parameter storage file of the SITL")
+    sim.set_defaults(func=_command("sim"))
+    sim_sub = sim.add_subparsers(dest="which")
     char = sim_sub.add_parser("characterize", help="plant curves: hysteresis, step responses")
     char.add_argument("--out", default="out/characterize")
     char.set_defaults(func=_characterize)
     return parser
+
+
+def _device_commands(sub) -> None:
+    def add(name: str, handler: str, help: str) -> argparse.ArgumentParser:
+        cmd = sub.add_parser(name, help=help)
+        cmd.set_defaults(func=_command(handler))
+        return cmd
+
+    add("info", "info", "identify the device").add_argument(
+        "--json", action="store_true", help="machine-readable output")
+    prm = add("params", "params", "list, read, write, store and back up parameters")
+    prm_sub = prm.add_subparsers(dest="params_action", required=True)
+    prm_sub.add_parser("list", help="every parameter with value, unit and range")
+    prm_sub.add_parser("get", help="read parameters").add_argument("names", nargs="+")
+    prm_sub.add_parser("set", help="write NAME=VALUE ... (the device checks each)") \
+        .add_argument("assignments", nargs="+")
+    prm_sub.add_parser("save", help="store the current set in non-volatile memory")
+    prm_sub.add_parser("reset", help="every parameter back to its default")
+    prm_sub.add_parser("export", help="all values as JSON (- for stdout)").add_argument("file")
+    prm_sub.add_parser("import", help="write the values of a JSON file").add_argument("file")
+    for name, help in (("arm", "DISARMED -> ARMED"), ("disarm", "back to DISARMED"),
+                       ("stop", "RUNNING -> ARMED (current off)"),
+                       ("clear-faults", "FAULT -> DISARMED"), ("estop", "latch the estop fault")):
+        add(name, "action", help).set_defaults(action=name.replace("-", "_"))
+    hold = add("hold", "hold", "run the loop holding an angle until --duration or Ctrl-C")
+    hold.add_argument("angle", type=float, help="[deg]")
+    hold.add_argument("--duration", type=float, help="seconds (default: until Ctrl-C)")
+    run = add("run", "run", "play a paper trajectory or a CSV of moves (to_deg,seconds)")
+    run.add_argument("trajectory", help="low, mid, high or FILE.csv")
+    run.add_argument("--log", help="write 1 kHz telemetry to this CSV")
+    run.add_argument("--start", type=float, help="start angle [deg] (default 20)")
+    run.add_argument("--settle", type=float, default=3.0, help="hold the start first [s]")
+    stream = add("stream", "stream", "stream setpoints (one per 1 ms row, last CSV column)")
+    stream.add_argument("file")
+    stream.add_argument("--log", help="write 1 kHz telemetry to this CSV")
+    stream.add_argument("--settle", type=float, default=1.0, help="hold the first first [s]")
+    log = add("log", "log", "record 1 kHz telemetry (stops cleanly on Ctrl-C/SIGTERM/SIGHUP)")
+    log.add_argument("--duration", type=float, help="seconds (default: until stopped)")
+    log.add_argument("--out", required=True, help="FILE.csv (or FILE.parquet with pyarrow)")
+    log.add_argument("--format", choices=("csv", "parquet"), help="default: from the name")
+    plot = add("plot", "plot", "θ vs θd, error and control input of a log, as PNG")
+    plot.add_argument("log")
+    plot.add_argument("--out", help="PNG path (default: next to the log)")
+    plot.add_argument("--title")
+    add("live", "live", "live plot of θ, θd and u").add_argument(
+        "--duration", type=float, help="seconds (default: until the window closes)")
+    tune = add("tune", "tune", "tune on the simulated rig (the paper's rules); --apply writes")
+    tune.add_argument("which", choices=("pid", "mbar"))
+    tune.add_argument("--seed", type=int, default=1)
+    tune.add_argument("--iterations", type=int, default=30, help="PSO iterations (pid)")
+    tune.add_argument("--apply", action="store_true", help="write the result to --device")
+
+
+def exit_code(exc: BaseException) -> int:
+    """The documented exit code of an error (docs/cli.md)."""
+    from smactl import protocol, transport
+
+    if isinstance(exc, transport.SmactlError):
+        return exc.exit_code
+    if isinstance(exc, protocol.MismatchError):
+        return EXIT_MISMATCH
+    if isinstance(exc, protocol.DeviceError):
+        return EXIT_PARAM if exc.name in PARAM_ERRORS else EXIT_REFUSED
+    if isinstance(exc, (protocol.LinkError, TimeoutError)):
+        return EXIT_TIMEOUT
+    return EXIT_ERROR
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -56,12 +157,12 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except KeyboardInterrupt:
         print("smactl: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except Exception as exc:  # one line unless --debug; the CLI's contract
         if args.debug:
             raise
         print(f"smactl: {exc}", file=sys.stderr)
-        return EXIT_ERROR
+        return exit_code(exc)
 
 
 if __name__ == "__main__":

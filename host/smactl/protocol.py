@@ -288,6 +288,9 @@ class Client:
         self.acks: queue.Queue = queue.Queue()
         self.telemetry: queue.Queue = queue.Queue(maxsize=100000)
         self.retransmits = 0
+        self.frames = 0  # every well-formed frame received
+        self.on_telemetry = None  # called in the reader thread instead of queueing, if set
+        self.lost: OSError | None = None  # why the reader ended (the port vanished)
         self.device_schema = None
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._read_loop, daemon=True)
@@ -297,11 +300,15 @@ class Client:
         while not self._stop.is_set():
             try:
                 data = self.port.read(max(1, self.port.in_waiting))
-            except OSError:  # port closed or unplugged (SerialException): the reader ends
+            except OSError as exc:  # port closed or unplugged (SerialException): the reader ends
+                self.lost = exc
                 return
             for seq, msg, payload in self.reader.feed(data):
+                self.frames += 1
                 if msg == MSG_ACK:
                     self.acks.put((seq, payload))
+                elif msg == MSG_TELEMETRY and self.on_telemetry is not None:
+                    self.on_telemetry(decode_telemetry(payload))
                 elif msg == MSG_TELEMETRY:
                     try:
                         self.telemetry.put_nowait(decode_telemetry(payload))
@@ -318,6 +325,8 @@ class Client:
         frame = encode_frame(self.seq, msg, payload)
         timeout = self.timeout
         for attempt in range(self.retries + 1):
+            if self.lost is not None:
+                raise LinkError(f"{name}: the device vanished ({self.lost})")
             if attempt:
                 self.retransmits += 1
             self.port.write(frame)

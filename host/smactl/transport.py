@@ -1,0 +1,324 @@
+"""Links to a controller behind one interface: serial (pty, tty or pyserial URL), CAN, the SITL.
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+
+A link owns exactly one reader thread. It turns received telemetry into protocol.Telemetry
+records and hands each to `on_telemetry` in that thread; commands block the caller only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import queue
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from smactl import protocol as p
+
+ACTIONS = ("arm", "disarm", "run", "stop", "clear_faults", "estop")
+CAN_ACTIONS = {"disarm": 0, "arm": 1, "run": 2, "stop": 3, "clear_faults": 4}
+
+
+class SmactlError(RuntimeError):
+    """Base of the errors the CLI maps to exit codes (docs/cli.md)."""
+
+    exit_code = 1
+
+
+class NoDeviceError(SmactlError):
+    """Nothing to open at the given device address."""
+
+    exit_code = 3
+
+
+class PortBusyError(SmactlError):
+    """Another program holds the port (exclusive access)."""
+
+    exit_code = 4
+
+
+class DeviceVanishedError(SmactlError):
+    """The port went away while in use (unplugged, SITL stopped)."""
+
+    exit_code = 5
+
+
+class UnsupportedError(SmactlError):
+    """The operation does not exist on this transport (e.g. trajectories over CAN)."""
+
+    exit_code = 1
+
+
+@dataclass
+class LinkStats:
+    """Counters of one link; `device` holds the device's own counters when it reports them."""
+
+    frames: int = 0
+    crc_errors: int = 0
+    retransmits: int = 0
+    telemetry: int = 0
+    telemetry_gaps: int = 0
+    device_dropped: int = 0
+    device: dict = field(default_factory=dict)
+
+
+def _open_serial(address: str):
+    import serial
+
+    url = "://" in address
+    try:
+        if url:
+            return serial.serial_for_url(address, timeout=0.05)
+        return serial.Serial(address, timeout=0.05, exclusive=True)
+    except serial.SerialException as exc:
+        text = str(exc)
+        if "exclusively lock" in text or "Resource temporarily unavailable" in text:
+            raise PortBusyError(f"{address}: busy (another program has it open)") from None
+        raise NoDeviceError(f"{address}: cannot open ({text})") from None
+
+
+class SerialLink:
+    """The full protocol (protocol.Client) over a pyserial port."""
+
+    kind = "serial"
+
+    def __init__(self, address: str):
+        self.address = address
+        self.client = p.Client(_open_serial(address))
+        self.client.on_telemetry = self._deliver
+        self.on_telemetry: Callable[[p.Telemetry], None] | None = None
+        self._last_seq: int | None = None
+        self._telemetry = self._gaps = self._dropped = 0
+
+    def _deliver(self, t: p.Telemetry) -> None:
+        if self._last_seq is not None and t.seq != self._last_seq + 1:
+            self._gaps += (t.seq - self._last_seq - 1) & 0xFFFFFFFF
+        self._last_seq, self._dropped = t.seq, t.dropped
+        self._telemetry += 1
+        if self.on_telemetry is not None:
+            self.on_telemetry(t)
+
+    def _call(self, fn, *args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except OSError as exc:  # a write on a vanished port (SerialException is an OSError)
+            raise DeviceVanishedError(f"{self.address}: the device vanished ({exc})") from None
+        except p.LinkError as exc:
+            if self.client.lost is not None:
+                raise DeviceVanishedError(f"{self.address}: {exc}") from None
+            raise
+
+    def identify(self) -> dict:
+        return self._call(self.client.connect)
+
+    def command(self, name: str, **args) -> dict:
+        return self._call(self.client.command, name, **args)
+
+    def get(self, name: str):
+        return self._call(self.client.get, name)
+
+    def set(self, name: str, value) -> int:
+        """Write a parameter; returns the device tick at which it took effect."""
+        prm = p.PARAMS[name]
+        return self.command("param_set", id=prm.id, type=prm.type_tag,
+                           value=prm.to_raw(value))["tick"]
+
+    def action(self, name: str) -> int:
+        return self.command(name)["tick"]
+
+    def hold(self, angle: float) -> None:
+        self.command("hold", angle=p.to_q16(angle))
+
+    def heartbeat(self) -> dict:
+        return self.command("heartbeat")
+
+    def stats(self) -> LinkStats:
+        device = self.command("stats") if self.client.device_schema is not None else {}
+        return LinkStats(self.client.frames, self.client.reader.errors, self.client.retransmits,
+                         self._telemetry, self._gaps, self._dropped, device)
+
+    def close(self) -> None:
+        self.client.close()
+        self.client.port.close()
+
+
+class CanLink:
+    """The CAN subset (heartbeat, generic parameters, state, setpoint, telemetry) by python-can.
+
+    CAN frames carry no sequence number or tick: telemetry records are numbered on arrival,
+    one per telem_current frame (paired with the telem_angle frame sent in the same tick).
+    """
+
+    kind = "can"
+
+    def __init__(self, interface: str, channel: str, node: int = 1, bitrate: int = 500000):
+        import can
+
+        self.node, self.address = node, f"can:{interface}:{channel}:{node}"
+        kwargs = {"sleep_after_open": 0} if interface == "slcan" else {}
+        try:
+            self.bus = can.Bus(interface=interface, channel=channel, bitrate=bitrate, **kwargs)
+        except (can.CanError, OSError, ValueError) as exc:
+            raise NoDeviceError(f"{self.address}: cannot open ({exc})") from None
+        self._can = can
+        self.on_telemetry: Callable[[p.Telemetry], None] | None = None
+        self._answers: queue.Queue = queue.Queue()
+        self._heartbeat = threading.Condition()
+        self._last_heartbeat: dict | None = None
+        self._angle: dict = {}
+        self.stats_counts = LinkStats()
+        self._stop = threading.Event()
+        self._lost: Exception | None = None
+        self._thread = threading.Thread(target=self._read_loop, daemon=True)
+        self._thread.start()
+
+    def _read_loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                m = self.bus.recv(timeout=0.1)
+            except ValueError:  # a garbled slcan line (bytes lost on an overfull pty)
+                self.stats_counts.crc_errors += 1
+                continue
+            except (self._can.CanError, OSError) as exc:
+                self._lost = exc
+                return
+            if m is None or m.is_extended_id or m.arbitration_id >> 5 != self.node:
+                continue
+            try:
+                _, name, f = p.decode_can(m.arbitration_id, bytes(m.data))
+            except p.FrameError:
+                self.stats_counts.crc_errors += 1
+                continue
+            self.stats_counts.frames += 1
+            if name == "param_value":
+                self._answers.put(f)
+            elif name == "heartbeat":
+                with self._heartbeat:
+                    self._last_heartbeat = f
+                    self._heartbeat.notify_all()
+            elif name == "telem_angle":
+                self._angle = f
+            elif name == "telem_current":
+                self._deliver(f)
+
+    def _deliver(self, current: dict) -> None:
+        n = self.stats_counts.telemetry
+        raw = {**self._angle, **current}
+        values = {k: v / 65536 for k, v in raw.items()}
+        self.stats_counts.telemetry += 1
+        if self.on_telemetry is not None:
+            self.on_telemetry(p.Telemetry(n, n, 0, values, raw))
+
+    def _send(self, name: str, **fields) -> None:
+        if self._lost is not None:
+            raise DeviceVanishedError(f"{self.address}: the bus went away ({self._lost})")
+        try:
+            self.bus.send(self._can.Message(arbitration_id=p.can_id(self.node, name),
+                                            data=p.encode_can(name, **fields),
+                                            is_extended_id=False))
+        except (self._can.CanError, OSError) as exc:
+            raise DeviceVanishedError(f"{self.address}: send failed ({exc})") from None
+
+    def _param_exchange(self, name: str, prm: p.Param, **fields) -> dict:
+        for _attempt in range(4):  # frames may be lost; reads and writes are idempotent
+            self._send(name, id=prm.id, **fields)
+            deadline = time.monotonic() + 0.1
+            while (left := deadline - time.monotonic()) > 0:
+                try:
+                    ans = self._answers.get(timeout=left)
+                except queue.Empty:
+                    break
+                if ans["id"] == prm.id:
+                    if ans["status"]:
+                        raise p.DeviceError(f"{name} {prm.name}", ans["status"])
+                    return ans
+            self.stats_counts.retransmits += 1
+        raise p.LinkError(f"{name} {prm.name}: no param_value answer on {self.address}")
+
+    def wait_heartbeat(self, timeout: float = 1.0) -> dict:
+        with self._heartbeat:
+            self._last_heartbeat = None
+            if not self._heartbeat.wait_for(lambda: self._last_heartbeat is not None, timeout):
+                raise p.LinkError(f"no heartbeat from node {self.node} on {self.address}")
+            return dict(self._last_heartbeat)
+
+    def identify(self) -> dict:
+        hb = self.wait_heartbeat()
+        return {"transport": "can", "node": self.node, "state": p.STATES[hb["state"]],
+                "fault": hb["fault"]}
+
+    def command(self, name: str, **args) -> dict:
+        raise UnsupportedError(f"{name} is not available over CAN (use the serial link)")
+
+    def get(self, name: str):
+        prm = p.PARAMS[name]
+        return prm.from_raw(self._param_exchange("param_read", prm)["value"])
+
+    def set(self, name: str, value) -> int:
+        prm = p.PARAMS[name]
+        self._param_exchange("param_write", prm, type=prm.type_tag, reserved=0,
+                             value=prm.to_raw(value))
+        return 0
+
+    def action(self, name: str) -> int:
+        if name == "estop":
+            self._send("estop")
+        elif name in CAN_ACTIONS:
+            self._send("set_state", action=CAN_ACTIONS[name])
+        else:
+            raise UnsupportedError(f"{name} is not available over CAN")
+        return 0
+
+    def hold(self, angle: float) -> None:
+        self._send("setpoint", angle=p.to_q16(angle))
+
+    def heartbeat(self) -> dict:
+        # A parameter read is a valid frame, so it feeds the link watchdog; then report the
+        # state from the cyclic heartbeat frame.
+        self.get("mode")
+        hb = self.wait_heartbeat()
+        return {"state": hb["state"], "fault": hb["fault"], "tick": 0}
+
+    def stats(self) -> LinkStats:
+        return dataclasses.replace(self.stats_counts)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=1.0)
+        self.bus.shutdown()
+
+
+class SimLink(SerialLink):
+    """Starts the native SITL (realtime, UART and CAN ptys) and talks to it over its UART pty."""
+
+    kind = "sim"
+
+    def __init__(self, *sitl_args: str):
+        from smactl.sitl import SITL, Sitl
+
+        if not SITL.exists():
+            raise NoDeviceError(f"{SITL} is missing: run `make` first")
+        self.sitl = Sitl("--realtime", *sitl_args)
+        super().__init__(self.sitl.uart)
+
+    def close(self) -> None:
+        super().close()
+        self.sitl.stop()
+
+
+def open_link(device: str, bitrate: int = 500000):
+    """`sim`, `can:<interface>:<channel>[:<node>]`, a serial path or a pyserial URL."""
+    if device == "sim":
+        return SimLink("--can", "pty")
+    if device.startswith("can:"):
+        parts = device.split(":")
+        if len(parts) < 3:
+            raise NoDeviceError(f"{device}: want can:<interface>:<channel>[:<node>]")
+        node = p.PARAMS["can_node_id"].default
+        if len(parts) > 3 and parts[-1].isdigit():
+            node, parts = int(parts[-1]), parts[:-1]
+        return CanLink(parts[1], ":".join(parts[2:]), node, bitrate)
+    return SerialLink(device)

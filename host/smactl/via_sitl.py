@@ -1,0 +1,240 @@
+"""`experiment paper --via sitl`: the paper's runs through the firmware app, protocol and pty.
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+
+The SITL runs in lockstep with the simulated rig served from this process over its
+external-plant socket (docs/external-plant.md), so the host sets the plant's start exactly
+as closed_loop.run does: at rest on the heating branch at the trajectory's start, the
+converter already at the holding current, the noise generator freshly seeded. The host
+configures the firmware's parameters from the same gains, queues [hold the start for the
+settling time, then the trajectory's moves], and releases the plant on the tick the `run`
+command executes. Everything the firmware sees arrives as telemetry over the pty.
+
+Remaining differences from closed_loop.run (docs/cli.md, "Same numbers through the wire"):
+the firmware starts its law from the measured angle and zero current (state.c), the
+in-process loop from the reference angle and the holding current (sim/loop.c); and the
+firmware's ADC scale is Q8.24 (0.0183 deg/count rounds to 307021/2^24) where sim/rig.c
+uses Q0.32, so about 70 % of the codes map to an angle one Q16.16 step apart.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import socket
+import tempfile
+import threading
+import time
+from collections.abc import Mapping
+
+import numpy as np
+
+from smactl import closed_loop
+from smactl import protocol as p
+from smactl._native._smaplant import ffi, lib
+from smactl.plant import RigParams, lpf_alpha
+from smactl.sitl import HELLO, Sitl, _read_exact
+
+SIGNALS = ("theta_d", "theta_raw", "u", "state", "fault")
+BACKLOG_TICKS = 200  # the plant runs at most this far ahead of the telemetry received
+
+
+def firmware_params(law: str, gains: Mapping[str, float], params: RigParams) -> dict:
+    """The firmware parameters that configure `law` like closed_loop.run(law, gains)."""
+    g = {**closed_loop.DEFAULT_GAINS[law], **gains}
+    cutoff = g.get("prefilter_cutoff", params.sensor["lpf_cutoff"])
+    out = {"law": law, "prefilter_order": int(g.get("prefilter_order", 1)),
+           "prefilter_alpha": lpf_alpha(cutoff), "est_delay": int(g.get("delay", 1)),
+           "i_max": g.get("u_max", params.rig["vi_max"]), "slew_max": g.get("slew_max", 0.0),
+           # closed_loop has no protection layer: no watchdog (lockstep outruns the wall
+           # clock) and an i2t budget the paper's runs cannot reach.
+           "link_timeout_ms": 0, "i2t_limit": 100.0}
+    if law == "pid":
+        out.update(pid_kp=g["kp"], pid_ki=g["ki"], pid_kd=g["kd"],
+                   pid_deriv_alpha=lpf_alpha(g["deriv_cutoff"]) if g.get("deriv_cutoff")
+                   else 0.0)
+        return out
+    eta = g.get("eta_cutoff")
+    out.update(mbar=g["mbar"], eta_alpha=lpf_alpha(eta) if eta else 0.0, lambda2=g["lambda2"])
+    if law == "tdesmc":
+        out.update(lambda1=g["lambda1"], k=g["k"])
+    else:
+        out["lsmc_lambda"] = g["lambda1"]
+    return out
+
+
+def paper_moves(trajectory: str) -> list[tuple[int, int, int]]:
+    """The preset's moves as (from_q16, to_q16, ticks), from the core's own table."""
+    seq = ffi.new("struct traj_seq *")
+    lib.traj_seq_paper(seq, closed_loop.PAPER_SPEEDS[trajectory])
+    moves = (seq.moves[i] for i in range(seq.count))
+    return [(getattr(m, "from"), getattr(m, "from") + m.delta, m.ticks) for m in moves]
+
+
+class LockstepPlant:
+    """The rig served to the SITL: frozen until released, then one plant tick per SITL tick."""
+
+    def __init__(self, params: RigParams, seed: int, start_deg: float):
+        self._plant_params, self._rig_params = params.plant_struct(), params.rig_struct(seed)
+        self.plant, self.rig = ffi.new("struct plant *"), ffi.new("struct rig *")
+        pp = self._plant_params
+        if (lib.plant_init(self.plant, pp) != 0
+                or lib.rig_init(self.rig, self._rig_params, pp.substep, pp.substeps_per_tick)):
+            raise ValueError("plant or rig parameters out of range")
+        hold = lib.plant_set_equilibrium(self.plant, start_deg)
+        if hold < 0:
+            raise ValueError("the trajectory starts outside the stroke")
+        lib.rig_reset(self.rig, hold)
+        self._current = ffi.new("double[]", 32)
+        self.theta = lib.plant_angle(self.plant)
+        self.code = lib.rig_sample(self.rig, self.theta)  # sim/loop.c's first sample
+        self.true_angle: dict[int, float] = {}
+        self.live_from: int | None = None
+        self.pause, self.release = threading.Event(), threading.Event()
+        self.received = 0  # telemetry records the host has (for back-pressure)
+        self.progress = threading.Condition()
+
+    def answer(self, tick: int, dac: int) -> int:
+        if self.live_from is None:
+            if not self.pause.is_set():
+                return self.code
+            self.release.wait()
+            self.live_from = tick  # the run command executes in this tick
+        else:
+            lib.rig_drive(self.rig, dac, self._current)
+            lib.plant_tick(self.plant, self._current)
+            self.theta = lib.plant_angle(self.plant)
+            self.code = lib.rig_sample(self.rig, self.theta)
+            with self.progress:
+                self.progress.wait_for(
+                    lambda: self.received >= tick - self.live_from - BACKLOG_TICKS, 1.0)
+        self.true_angle[tick] = self.theta
+        return self.code
+
+    def serve(self, listener: socket.socket) -> None:
+        conn, _ = listener.accept()
+        with conn:
+            f = conn.makefile("rwb", buffering=0)
+            if _read_exact(f, 8) != HELLO:
+                raise ConnectionError("not an smactl SITL (bad hello)")
+            f.write(HELLO)
+            try:
+                while (m := _read_exact(f, 8)) is not None:
+                    tick, dac = int.from_bytes(m[:4], "little"), int.from_bytes(m[4:6], "little")
+                    code = self.answer(tick, dac)
+                    f.write(m[:4] + (code & 0xFFFF).to_bytes(2, "little") + bytes(2))
+            except (ConnectionResetError, BrokenPipeError):
+                pass  # the SITL was stopped mid-tick
+
+
+def _send_raw(client: p.Client, name: str, **args) -> int:
+    """Write one command frame without waiting; returns its sequence number."""
+    client.seq = (client.seq + 1) & 0xFF
+    msg, payload = p.encode_command(name, **args)
+    client.port.write(p.encode_frame(client.seq, msg, payload))
+    return client.seq
+
+
+def _await_acks(client: p.Client, seqs: dict[int, str], timeout: float = 5.0) -> None:
+    deadline = time.monotonic() + timeout
+    while seqs:
+        seq, ack = client.acks.get(timeout=max(0.0, deadline - time.monotonic()))
+        if seq in seqs:
+            status = p.unpack_fields(p.MESSAGES[p.MSG_ACK]["fields"], ack)["status"]
+            name = seqs.pop(seq)
+            if status:
+                raise p.DeviceError(name, status)
+
+
+def run(law: str = "tdesmc", gains: Mapping[str, float] | None = None,
+        trajectory: str = "high", seed: int = 1, settle_s: float = 3.0) -> dict:
+    """One closed loop through the SITL; the same keys as closed_loop.run where defined."""
+    params = RigParams.from_file()
+    moves = paper_moves(trajectory)
+    settle = round(settle_s * 1000)
+    n = sum(m[2] for m in moves)
+    plant = LockstepPlant(params, seed, moves[0][0] / 65536)
+    records: list[p.Telemetry] = []
+
+    def on_record(t: p.Telemetry) -> None:
+        records.append(t)
+        with plant.progress:
+            plant.received += 1
+            plant.progress.notify()
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "plant.sock")
+        listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        listener.bind(path)
+        listener.listen(1)
+        server = threading.Thread(target=plant.serve, args=(listener,), daemon=True)
+        server.start()
+        with Sitl("--lockstep", external=f"unix:{path}") as sitl:
+            c = sitl.client()
+            for name, value in firmware_params(law, gains or {}, params).items():
+                c.set(name, value)
+            c.set("mode", "traj")
+            c.command("traj_clear")
+            c.command("traj_append", to=moves[0][0], ticks=settle)
+            for _, to, ticks in moves:
+                c.command("traj_append", to=to, ticks=ticks)
+            c.command("arm")
+            c.on_telemetry = on_record
+            plant.pause.set()
+            time.sleep(0.05)  # the SITL now waits for the plant in its next tick
+            mask = p.PARAMS["telem_signals"]
+            seqs = {_send_raw(c, "param_set", id=mask.id, type=mask.type_tag,
+                              value=p.signal_mask(SIGNALS)): "telemetry on",
+                    _send_raw(c, "param_set", id=p.PARAMS["telem_decimation"].id,
+                              type=mask.type_tag, value=1): "decimation",
+                    _send_raw(c, "run"): "run"}
+            time.sleep(0.05)  # let the pty deliver the frames before the tick proceeds
+            plant.release.set()
+            _await_acks(c, seqs)
+            last = plant_tick_end = None
+            deadline = time.monotonic() + 60 + n / 1000
+            while time.monotonic() < deadline:
+                if plant.live_from is not None:
+                    plant_tick_end = plant.live_from + settle + n - 1
+                    if records and records[-1].tick >= plant_tick_end:
+                        break
+                time.sleep(0.01)
+            else:
+                raise TimeoutError("the SITL run did not finish")
+            last = records[-1]
+        listener.close()
+
+    first = plant.live_from + settle
+    by_tick = {t.tick: t for t in records if first <= t.tick <= plant_tick_end}
+    if len(by_tick) != n:
+        raise RuntimeError(f"telemetry lost: {n - len(by_tick)} of {n} ticks missing")
+    window = [by_tick[first + k] for k in range(n)]
+    if any(t.values["fault"] for t in window):
+        raise RuntimeError("the device faulted: " + ", ".join(p.fault_names(last.raw["fault"])))
+    out = {"theta_ref": np.array([t.values["theta_d"] for t in window]),
+           "theta_meas": np.array([t.values["theta_raw"] for t in window]),
+           "theta_true": np.array([plant.true_angle[first + k] for k in range(n)]),
+           "u": np.array([t.values["u"] for t in window]),
+           "t": np.arange(n) / 1000.0, "telemetry_dropped": last.dropped}
+    out["error"] = out["theta_ref"] - out["theta_true"]
+    error_meas = out["theta_ref"] - out["theta_meas"]
+    out["rms"] = float(np.sqrt(np.mean(out["error"] ** 2)))
+    out["max"] = float(np.max(np.abs(out["error"])))
+    out["rms_meas"] = float(np.sqrt(np.mean(error_meas**2)))
+    out["max_meas"] = float(np.max(np.abs(error_meas)))
+    return out
+
+
+def run_paper(args: argparse.Namespace) -> int:
+    """Print RMS and max errors through the SITL beside the in-process loop's."""
+    laws = {"pid": closed_loop.PAPER_PID, "tdesmc": closed_loop.PAPER_TDESMC}
+    print(f"{'law':8}{'speed':6}{'rms sitl':>12}{'rms in-proc':>13}{'max sitl':>12}"
+          f"{'max in-proc':>13}")
+    for law, gains in laws.items():
+        for speed in args.speeds:
+            wire = run(law, gains, speed, seed=args.seed)
+            ref = closed_loop.run(law, gains, speed, seed=args.seed)
+            print(f"{law:8}{speed:6}{wire['rms']:12.6f}{ref['rms']:13.6f}"
+                  f"{wire['max']:12.6f}{ref['max']:13.6f}", flush=True)
+    return 0

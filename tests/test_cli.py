@@ -1,0 +1,99 @@
+"""The smactl CLI without a device: fast help, lazy imports, exit codes, plotting, live view.
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+"""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from smactl import cli, logio, protocol
+from smactl.sitl import Sitl
+
+HEAVY = ("numpy", "serial", "can", "cantools", "matplotlib", "smactl.protocol", "smactl.api")
+
+
+def run(*args, env=None):
+    return subprocess.run([sys.executable, *args], check=False, capture_output=True, text=True,
+                          timeout=60,
+                          env={**os.environ, **(env or {})})
+
+
+def test_help_imports_nothing_heavy():
+    code = ("import sys\nfrom smactl import cli\n"
+            "try:\n    cli.main(['--help'])\nexcept SystemExit:\n    pass\n"
+            f"print([m for m in {HEAVY!r} if m in sys.modules])")
+    r = run("-c", code)
+    assert r.returncode == 0 and r.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_every_command_is_listed():
+    out = run("-m", "smactl.cli", "--help").stdout
+    for name in ("info", "params", "arm", "disarm", "stop", "clear-faults", "hold", "run",
+                 "stream", "log", "plot", "live", "sim", "tune", "experiment"):
+        assert name in out
+
+
+@pytest.mark.parametrize(("exc", "code"), [
+    (protocol.MismatchError("x"), 6),
+    (protocol.DeviceError("param_set", protocol.ERRORS.index("out_of_range")), 7),
+    (protocol.DeviceError("run", protocol.ERRORS.index("bad_state")), 10),
+    (protocol.LinkError("x"), 9),
+    (TimeoutError("x"), 9),
+])
+def test_exit_codes(exc, code):
+    assert cli.exit_code(exc) == code
+
+
+def test_no_device_is_one_line_and_code_3():
+    r = run("-m", "smactl.cli", "-d", "/dev/nonexistent-smactl", "info")
+    assert r.returncode == 3 and len(r.stderr.strip().splitlines()) == 1
+    assert "Traceback" in run("-m", "smactl.cli", "--debug", "-d", "/dev/nonexistent-smactl",
+                              "info").stderr
+
+
+def test_schema_mismatch_is_refused(monkeypatch):
+    from smactl import api
+
+    monkeypatch.setattr(protocol, "SCHEMA_HASH", protocol.SCHEMA_HASH ^ 1)
+    with Sitl("--realtime") as s, pytest.raises(api.MismatchError, match="schema hash"):
+        api.connect(s.uart)
+
+
+def test_params_export_import_round_trip(tmp_path):
+    with Sitl("--realtime") as s:
+        path = tmp_path / "p.json"
+        assert run("-m", "smactl.cli", "-d", s.uart, "params", "set", "mbar=0.0008",
+                   "law=pid").returncode == 0
+        assert run("-m", "smactl.cli", "-d", s.uart, "params", "export", str(path)).returncode == 0
+        values = json.loads(path.read_text())
+        assert values["law"] == "pid" and values["mbar"] == pytest.approx(0.0008, abs=1e-9)
+        run("-m", "smactl.cli", "-d", s.uart, "params", "reset")
+        r = run("-m", "smactl.cli", "-d", s.uart, "params", "import", str(path))
+        assert "law" in r.stdout and "mbar" in r.stdout
+        listing = run("-m", "smactl.cli", "-d", s.uart, "params", "list").stdout
+        assert "pid" in listing and "[0, 1000]" in listing and "deg/s" in listing
+
+
+def test_live_runs_headless_for_a_bounded_time():
+    with Sitl("--realtime") as s:
+        r = run("-m", "smactl.cli", "-d", s.uart, "live", "--duration", "1.0",
+                env={"MPLBACKEND": "Agg"})
+    assert r.returncode == 0, r.stderr
+    assert int(r.stderr.split()[0]) >= 5  # frames drawn
+
+
+def test_plot_writes_a_png(tmp_path):
+    log = tmp_path / "l.csv"
+    writer = logio.CsvLogWriter(log)
+    for k in range(100):
+        writer(protocol.Telemetry(k, 1000 + k, 0, {"theta_d": 20.0 + k / 100, "theta": 20.0,
+                                                   "e": k / 100, "u": 1.0}, {"theta_d": 0,
+                                                   "theta": 0, "e": 0, "u": 0}))
+    writer.close()
+    r = run("-m", "smactl.cli", "plot", str(log), "--out", str(tmp_path / "l.png"))
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "l.png").stat().st_size > 10000

@@ -1,0 +1,72 @@
+"""End to end over CAN: the smactl CLI and API against the SITL's slcan pty with python-can.
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+"""
+
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from smactl import api, logio
+from smactl.sitl import Sitl
+
+
+@pytest.fixture
+def can_device():
+    with Sitl("--realtime", "--uart", "none", "--can", "pty") as s:
+        yield f"can:slcan:{s.can}:1"
+
+
+def smactl(device, *args):
+    return subprocess.run([sys.executable, "-m", "smactl.cli", "-d", device, *args],
+                          check=False, capture_output=True, text=True,
+                          timeout=30)
+
+
+def test_identify_and_refused_gain(can_device):
+    r = smactl(can_device, "info")
+    assert r.returncode == 0 and "disarmed" in r.stdout, r.stderr
+    r = smactl(can_device, "params", "set", "lambda1=5000")
+    assert r.returncode == 7 and "out_of_range" in r.stderr
+    assert smactl(can_device, "params", "get", "lambda1").stdout.startswith("lambda1 = 8 ")
+
+
+def test_1khz_telemetry_log_and_hold(can_device, tmp_path):
+    with api.connect(can_device) as dev:
+        records = dev.subscribe()
+        dev.start_telemetry(decimation=1)
+        dev.hold(15.0, settle_s=1.0)
+        n0 = dev.stats().telemetry
+        t0 = time.monotonic()
+        dev.keepalive(1.0)
+        rate = (dev.stats().telemetry - n0) / (time.monotonic() - t0)
+        assert 950 < rate < 1050  # one telem_angle + telem_current pair per 1 ms tick
+        assert dev.status()["state"] == "running"
+        while (t := records.get(timeout=0)) is not None:
+            last = t
+        assert last.values["theta_d"] == 15.0
+        dev.stop()
+        dev.disarm()
+        records.close()
+    out = tmp_path / "can.csv"
+    r = smactl(can_device, "log", "--duration", "1", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    log = logio.read_log(out)
+    assert 900 < len(log["seq"]) < 1100 and np.all(np.diff(log["seq"]) == 1)
+
+
+def test_link_loss_over_can(can_device):
+    with api.connect(can_device) as dev:
+        dev.params.set("link_timeout_ms", 100)
+        dev.arm()
+        time.sleep(0.4)
+        st = dev.status()
+    assert st["state"] == "fault" and st["faults"] == ["link_lost"]
+
+
+def test_trajectories_need_the_serial_link(can_device):
+    r = smactl(can_device, "run", "high")
+    assert r.returncode == 1 and "not available over CAN" in r.stderr
