@@ -109,7 +109,7 @@ def main() -> None:
     ffi.set_source(
         "smactl._native._smaplant",
         SOURCE,
-        include_dirs=[str(SIM), str(CORE)],
+        include_dirs=[str(SIM), str(CORE), str(ROOT / "firmware"), str(ROOT / "firmware" / "app")],
         extra_objects=[str(lib) for lib in libs],
         extra_compile_args=["-std=c11", "-O2"],
         # The firmware core is built under UBSan, so its runtime must be linked.

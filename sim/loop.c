@@ -47,6 +47,28 @@ static q16_t law_step(struct law *law, const struct traj_point *ref, q16_t angle
 
 static const double Q16_PER_UNIT = 65536.0;
 
+static void record(const struct loop_trace *out, uint32_t k, const struct traj_point *ref,
+                   double theta, q16_t angle, const struct plant *plant, q16_t u, int32_t dac,
+                   double commanded)
+{
+    if (out->theta_ref)
+        out->theta_ref[k] = (double)ref->angle / Q16_PER_UNIT;
+    if (out->theta_true)
+        out->theta_true[k] = theta;
+    if (out->theta_meas)
+        out->theta_meas[k] = (double)angle / Q16_PER_UNIT;
+    if (out->temperature)
+        out->temperature[k] = plant->s.temperature;
+    if (out->xi)
+        out->xi[k] = plant->s.xi;
+    if (out->u)
+        out->u[k] = u;
+    if (out->dac_code)
+        out->dac_code[k] = dac;
+    if (out->current)
+        out->current[k] = commanded;
+}
+
 int loop_run(const struct loop_config *cfg, const struct plant_params *plant_params,
              const struct rig_params *rig_params, const struct loop_trace *out)
 {
@@ -63,42 +85,38 @@ int loop_run(const struct loop_config *cfg, const struct plant_params *plant_par
     if (hold < 0.0)
         return -2;
     rig_reset(&rig, hold);
+    // Start as the firmware's run command does (firmware/app/state.c): the law from the
+    // measured angle and no current, while the reference holds the trajectory's start
+    // for the settle time. Then every tick samples, steps the law, drives the DAC and
+    // advances the plant, in the firmware's order.
+    int32_t code = rig_sample(&rig, plant_angle(&plant));
+    q16_t angle = rig_angle_q16(&rig, code);
     struct law law;
-    law_init(&law, cfg, ref.angle, (q16_t)llround(hold * Q16_PER_UNIT));
+    law_init(&law, cfg, angle, 0);
+    struct traj_move settle;
+    traj_move_hold(&settle, ref.angle, cfg->settle_ticks);
 
     double current[PLANT_MAX_SUBSTEPS];
-    for (uint32_t k = 0; k < cfg->settle_ticks; k++) {
-        int32_t code = rig_sample(&rig, plant_angle(&plant));
-        q16_t u = law_step(&law, &ref, rig_angle_q16(&rig, code));
-        rig_drive(&rig, rig_dac_code(&rig, u), current);
-        plant_tick(&plant, current);
-    }
-    for (uint32_t k = 0; k < cfg->ticks; k++) {
-        if (k == cfg->load_change_tick)
+    uint32_t total = cfg->settle_ticks + cfg->ticks;
+    for (uint32_t tick = 0; tick < total; tick++) {
+        int recording = tick >= cfg->settle_ticks;
+        uint32_t k = tick - cfg->settle_ticks; // the trajectory's tick while recording
+        if (recording && k == cfg->load_change_tick)
             plant_set_load(&plant, cfg->load_after);
-        traj_seq_eval(&cfg->traj, k, &ref);
+        if (recording)
+            traj_seq_eval(&cfg->traj, k, &ref);
+        else
+            traj_eval(&settle, tick, &ref);
         double theta = plant_angle(&plant);
-        int32_t adc = rig_sample(&rig, theta);
-        q16_t angle = rig_angle_q16(&rig, adc);
+        if (tick > 0) {
+            code = rig_sample(&rig, theta);
+            angle = rig_angle_q16(&rig, code);
+        }
         q16_t u = law_step(&law, &ref, angle);
-        int32_t code = rig_dac_code(&rig, u);
-        if (out->theta_ref)
-            out->theta_ref[k] = (double)ref.angle / Q16_PER_UNIT;
-        if (out->theta_true)
-            out->theta_true[k] = theta;
-        if (out->theta_meas)
-            out->theta_meas[k] = (double)angle / Q16_PER_UNIT;
-        if (out->temperature)
-            out->temperature[k] = plant.s.temperature;
-        if (out->xi)
-            out->xi[k] = plant.s.xi;
-        if (out->u)
-            out->u[k] = u;
-        if (out->dac_code)
-            out->dac_code[k] = code;
-        double commanded = rig_drive(&rig, code, current);
-        if (out->current)
-            out->current[k] = commanded;
+        int32_t dac = rig_dac_code(&rig, u);
+        double commanded = rig_drive(&rig, dac, current);
+        if (recording)
+            record(out, k, &ref, theta, angle, &plant, u, dac, commanded);
         plant_tick(&plant, current);
     }
     return 0;

@@ -2,6 +2,7 @@
 // Copyright (C) 2026 smactl authors
 // SPDX-License-Identifier: MIT
 #include "rig.h"  // struct rig
+#include "io.h"   // io_adc_angle, io_dac_code: the firmware's own conversions
 #include <math.h> // exp, log, sqrt, llround
 
 // splitmix64 expands the seed into the xoshiro state (its authors' recommendation).
@@ -69,8 +70,8 @@ int rig_init(struct rig *r, const struct rig_params *params, double substep, uin
     r->p = *p;
     double counts = (double)(p->dac_max_code - p->dac_zero_code);
     r->volts_per_count = p->dac_full_scale / counts;
-    r->counts_per_amp = llround(counts / (p->dac_full_scale * p->vi_gain) * 65536.0);
-    r->adc_lsb_q32 = llround(p->adc_lsb * 4294967296.0);
+    r->counts_per_amp_q16 = (q16_t)llround(counts / (p->dac_full_scale * p->vi_gain) * 65536.0);
+    r->deg_per_count_q24 = (q24_t)llround(p->adc_lsb * 16777216.0);
     r->inv_lsb = 1.0 / p->adc_lsb;
     double q = (p->vi_lag > 0) ? exp(-substep / p->vi_lag) : 0.0;
     double decay = 1.0;
@@ -98,17 +99,7 @@ void rig_reset(struct rig *r, double current)
 
 int32_t rig_dac_code(const struct rig *r, q16_t current)
 {
-    // Q16.16 A times Q16.16 counts/A is Q.32; round half up (floor of x + 1/2).
-    int64_t counts = ((int64_t)current * r->counts_per_amp + ((int64_t)1 << 31)) >> 32;
-    int64_t code = r->p.dac_zero_code + counts;
-    int64_t lowest = 2 * (int64_t)r->p.dac_zero_code - r->p.dac_max_code;
-    if (lowest < 0)
-        lowest = 0;
-    if (code < lowest)
-        code = lowest;
-    if (code > r->p.dac_max_code)
-        code = r->p.dac_max_code;
-    return (int32_t)code;
+    return io_dac_code(current, r->p.dac_zero_code, r->counts_per_amp_q16);
 }
 
 double rig_dac_volts(const struct rig *r, int32_t code)
@@ -158,6 +149,5 @@ int32_t rig_sample(struct rig *r, double theta_deg)
 
 q16_t rig_angle_q16(const struct rig *r, int32_t code)
 {
-    int64_t counts = (int64_t)code - r->p.adc_zero_code;
-    return (q16_t)((counts * r->adc_lsb_q32 + ((int64_t)1 << 15)) >> 16);
+    return io_adc_angle((uint16_t)code, r->p.adc_zero_code, 0, r->deg_per_count_q24);
 }

@@ -30,8 +30,8 @@ struct rig {
     uint64_t rng[4];          // xoshiro256** state
     double spare_normal;      // the polar method makes normals in pairs
     int has_spare;
-    int64_t counts_per_amp;   // DAC counts per A, Q16.16 (firmware-side conversion)
-    int64_t adc_lsb_q32;      // deg per count, Q0.32
+    q16_t counts_per_amp_q16; // DAC counts per A (firmware-side conversion)
+    q24_t deg_per_count_q24;  // ADC deg per count (firmware-side conversion)
     double inv_lsb;           // counts per deg
     double volts_per_count;   // full scale / (max - zero)
     double lag_decay[PLANT_MAX_SUBSTEPS]; // exp(-(s + 1) dt / tau) after sub-step s
@@ -47,7 +47,8 @@ int rig_init(struct rig *r, const struct rig_params *params, double substep, uin
 // Restart the noise sequence from the seed and set the converter to carry current [A].
 void rig_reset(struct rig *r, double current);
 
-// Firmware side: current command [A, Q16.16] to DAC code, rounded half up and clamped.
+// Firmware side, by the firmware's own io_dac_code: current command [A, Q16.16] to DAC
+// code, rounded half up and clamped.
 int32_t rig_dac_code(const struct rig *r, q16_t current);
 
 // Rig side: DAC code to volts by the S626 rule, then the clamped converter output [A].
@@ -61,7 +62,7 @@ double rig_drive(struct rig *r, int32_t code, double *current);
 // Sensor: true angle [deg] plus noise, quantised to an ADC code (clamped).
 int32_t rig_sample(struct rig *r, double theta_deg);
 
-// Firmware side: ADC code to angle [deg, Q16.16].
+// Firmware side, by the firmware's own io_adc_angle: ADC code to angle [deg, Q16.16].
 q16_t rig_angle_q16(const struct rig *r, int32_t code);
 
 // One standard normal from the rig's generator (for tests of the noise source).

@@ -7,7 +7,8 @@ SIM_SRC := sim/plant.c sim/rig.c sim/loop.c
 SIM_HDR := $(wildcard sim/*.h)
 # The extension runs at full speed (no sanitizer in the plant's inner loop); the
 # self-test below builds the same sources under UBSan.
-SIM_CFLAGS := $(CSTD) $(CWARN) -O2 -g -fPIC -fno-math-errno -Isim -Ifirmware/core
+SIM_INC := -Isim -Ifirmware/core -Ifirmware -Ifirmware/app
+SIM_CFLAGS := $(CSTD) $(CWARN) -O2 -g -fPIC -fno-math-errno $(SIM_INC)
 SIM_OBJ := $(patsubst sim/%.c,$(SIM_DIR)/%.o,$(SIM_SRC))
 SIM_UBSAN_OBJ := $(patsubst sim/%.c,$(SIM_DIR)/ubsan/%.o,$(SIM_SRC))
 
@@ -20,10 +21,10 @@ $(SIM_DIR)/libsmasim.a: $(SIM_OBJ)
 
 $(SIM_DIR)/ubsan/%.o: sim/%.c $(SIM_HDR) $(CORE_HDR)
 	@mkdir -p $(dir $@)
-	$(CC) $(NATIVE_CFLAGS) -Isim -Ifirmware/core -c $< -o $@
+	$(CC) $(NATIVE_CFLAGS) $(SIM_INC) -c $< -o $@
 
 $(SIM_DIR)/sim_selftest: sim/selftest.c $(SIM_UBSAN_OBJ) $(NATIVE_DIR)/libsmacore.a $(SIM_HDR)
-	$(CC) $(NATIVE_CFLAGS) -Isim -Ifirmware/core sim/selftest.c $(SIM_UBSAN_OBJ) \
+	$(CC) $(NATIVE_CFLAGS) $(SIM_INC) sim/selftest.c $(SIM_UBSAN_OBJ) \
 	    $(NATIVE_DIR)/libsmacore.a -lm -o $@
 
 SIM_EXT_STAMP := $(SIM_DIR)/.pyext

@@ -176,6 +176,7 @@ def run(law: str = "tdesmc", gains: Mapping[str, float] | None = None,
                 c.set(name, value)
             c.set("mode", "traj")
             c.command("traj_clear")
+            c.command("hold", angle=moves[0][0])  # where the first queued move starts
             c.command("traj_append", to=moves[0][0], ticks=settle)
             for _, to, ticks in moves:
                 c.command("traj_append", to=to, ticks=ticks)
