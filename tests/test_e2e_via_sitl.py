@@ -10,7 +10,6 @@ output, and so every error, must be identical.
 
 import numpy as np
 import pytest
-
 from smactl import closed_loop, via_sitl
 
 
