@@ -15,6 +15,9 @@ from smactl.plant import CTRL_RATE_HZ, RigParams, lpf_alpha
 
 Q16 = 65536
 Q31 = 2**31
+# Like the firmware, a law starts with no current and holds the trajectory's start this
+# long before t = 0: long enough for the wire to reheat and the loop to settle.
+SETTLE_S = 15.0
 NO_LOAD_CHANGE = 0xFFFFFFFF
 LAWS = {"pid": lib.LOOP_PID, "tdesmc": lib.LOOP_TDESMC, "lsmc": lib.LOOP_LSMC}
 PAPER_SPEEDS = {"low": 0, "mid": 1, "high": 2}
@@ -96,7 +99,7 @@ def run(law: str = "tdesmc", gains: Mapping[str, float] | None = None,
         trajectory: str | Sequence[tuple[float, float, float]] = "mid", seed: int = 1,
         load_change_tick: int | None = None, load_after: float | None = None,
         params: RigParams | None = None, ticks: int | None = None,
-        settle_s: float = 3.0) -> dict[str, np.ndarray | float]:
+        settle_s: float = SETTLE_S) -> dict[str, np.ndarray | float]:
     """Run one closed loop and return per-tick arrays plus error statistics.
 
     gains override DEFAULT_GAINS[law] entry by entry (units: deg, s, A, Hz cutoffs).

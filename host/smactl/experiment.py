@@ -91,7 +91,8 @@ def run_paper(args: argparse.Namespace) -> int:
         def map_fn(fn, items):
             return list(pool.map(fn, items))
 
-        bar = tqdm(total=args.pso_iterations, desc="PSO (PID, MSE)", unit="it", file=sys.stderr)
+        bar = tqdm(total=args.pso_iterations, desc="PSO (PID, MSE)", unit="it", file=sys.stderr,
+                   mininterval=1.0)
 
         def progress(it: int, best: float) -> None:
             bar.set_postfix(mse=f"{best:.4g}")

@@ -19,9 +19,10 @@ PID_LOWER, PID_UPPER = (0.0, 0.0, 0.0), (10.0, 4.0, 1.0)
 
 # The noise criterion of the m-bar rule (docs/measurement-chain.md): the RMS of the
 # control input above NOISE_CUTOFF_HZ, where the wire's 2.4 s thermal lag no longer
-# follows and current only chatters. The threshold is 5 % of the 2 A range.
+# follows and current only chatters. The threshold is 10 % of the 2 A range: there the
+# chatter adds (0.2 / 1.3)^2 = 2.4 % to the wire's i^2 heating at a typical 1.3 A.
 NOISE_CUTOFF_HZ = 5.0
-NOISE_THRESHOLD_A = 0.1
+NOISE_THRESHOLD_A = 0.2
 MBAR_SWEEP = tuple(float(m) for m in np.geomspace(1e-5, 1.95e-3, 17))
 
 

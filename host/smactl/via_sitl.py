@@ -148,7 +148,8 @@ def _await_acks(client: p.Client, seqs: dict[int, str], timeout: float = 5.0) ->
 
 
 def run(law: str = "tdesmc", gains: Mapping[str, float] | None = None,
-        trajectory: str = "high", seed: int = 1, settle_s: float = 3.0) -> dict:
+        trajectory: str = "high", seed: int = 1,
+        settle_s: float = closed_loop.SETTLE_S) -> dict:
     """One closed loop through the SITL; the same keys as closed_loop.run where defined."""
     params = RigParams.from_file()
     moves = paper_moves(trajectory)
