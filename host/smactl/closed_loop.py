@@ -11,10 +11,9 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from smactl._native._smaplant import ffi, lib
-from smactl.plant import CTRL_RATE_HZ, RigParams, lpf_alpha
+from smactl.fixedpoint import CTRL_RATE_HZ, Q16, lpf_alpha, to_q16, to_q31
+from smactl.plant import RigParams
 
-Q16 = 65536
-Q31 = 2**31
 # Like the firmware, a law starts with no current and holds the trajectory's start this
 # long before t = 0: long enough for the wire to reheat and the loop to settle.
 SETTLE_S = 15.0
@@ -38,48 +37,40 @@ DEFAULT_GAINS = {"pid": PAPER_PID, "tdesmc": PAPER_TDESMC,
                  "lsmc": {**PAPER_TDESMC, "lambda1": 10.0}}
 
 
-def _q16(x: float) -> int:
-    return round(x * Q16)
-
-
-def _q31(x: float) -> int:
-    return min(round(x * Q31), Q31 - 1)
-
-
 def _alpha_or_zero(cutoff_hz: float | None) -> int:
-    return _q31(lpf_alpha(cutoff_hz)) if cutoff_hz else 0
+    return to_q31(lpf_alpha(cutoff_hz)) if cutoff_hz else 0
 
 
 def _fill_common(cfg, gains: Mapping[str, float], params: RigParams) -> None:
     est = cfg.est
     est.prefilter_order = int(gains.get("prefilter_order", 1))
-    est.prefilter_alpha = _q31(lpf_alpha(gains.get("prefilter_cutoff",
+    est.prefilter_alpha = to_q31(lpf_alpha(gains.get("prefilter_cutoff",
                                                    params.sensor["lpf_cutoff"])))
     est.delay = int(gains.get("delay", 1))
 
 
 def _fill_limit(limit, gains: Mapping[str, float], params: RigParams) -> None:
-    limit.u_max = _q16(gains.get("u_max", params.rig["vi_max"]))
-    limit.slew_max = _q16(gains.get("slew_max", 0.0))
+    limit.u_max = to_q16(gains.get("u_max", params.rig["vi_max"]))
+    limit.slew_max = to_q16(gains.get("slew_max", 0.0))
 
 
 def _fill_law(cfg, law: str, gains: Mapping[str, float], params: RigParams) -> None:
     if law == "pid":
         c = cfg.pid
         _fill_common(c, gains, params)
-        c.kp, c.ki, c.kd = (_q16(gains[k]) for k in ("kp", "ki", "kd"))
+        c.kp, c.ki, c.kd = (to_q16(gains[k]) for k in ("kp", "ki", "kd"))
         c.deriv_alpha = _alpha_or_zero(gains.get("deriv_cutoff"))
         _fill_limit(c.limit, gains, params)
         return
     c = cfg.tdesmc if law == "tdesmc" else cfg.lsmc
     _fill_common(c, gains, params)
-    c.tde.mbar = _q31(gains["mbar"])
+    c.tde.mbar = to_q31(gains["mbar"])
     c.tde.eta_alpha = _alpha_or_zero(gains.get("eta_cutoff"))
     _fill_limit(c.tde.limit, gains, params)
-    c.lambda1 = _q16(gains["lambda1"])
-    c.lambda2 = _q16(gains["lambda2"])
+    c.lambda1 = to_q16(gains["lambda1"])
+    c.lambda2 = to_q16(gains["lambda2"])
     if law == "tdesmc":
-        c.k = _q16(gains["k"])
+        c.k = to_q16(gains["k"])
 
 
 def _fill_trajectory(seq, trajectory: str | Sequence[tuple[float, float, float]]) -> None:
@@ -90,7 +81,7 @@ def _fill_trajectory(seq, trajectory: str | Sequence[tuple[float, float, float]]
     if not 1 <= len(trajectory) <= 8:
         raise ValueError("a trajectory has 1 to 8 moves")
     for i, (start, end, seconds) in enumerate(trajectory):
-        lib.traj_move_quintic(ffi.addressof(seq.moves[i]), _q16(start), _q16(end),
+        lib.traj_move_quintic(ffi.addressof(seq.moves[i]), to_q16(start), to_q16(end),
                               round(seconds * CTRL_RATE_HZ))
     seq.count = len(trajectory)
 

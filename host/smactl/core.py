@@ -9,37 +9,13 @@ current [A], time [s]. The firmware's fixed-point formats are in docs/fixed-poin
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 from smactl._native._smacore import ffi, lib
+from smactl.fixedpoint import CTRL_RATE_HZ as RATE_HZ
+from smactl.fixedpoint import Q8, Q16, Q31, from_q8, from_q16, lpf_alpha, to_q16, to_q31
 
-RATE_HZ = 1000
-Q16 = 1 << 16
-Q8 = 1 << 8
-Q31 = 1 << 31
-
-
-def to_q16(x: float) -> int:
-    return round(x * Q16)
-
-
-def to_q31(x: float) -> int:
-    return min(round(x * Q31), Q31 - 1)
-
-
-def from_q16(x: int) -> float:
-    return x / Q16
-
-
-def from_q8(x: int) -> float:
-    return x / Q8
-
-
-def lpf_alpha(cutoff_hz: float) -> float:
-    """Coefficient of the first-order section y += alpha (x - y) at the control rate."""
-    return 1.0 - math.exp(-2.0 * math.pi * cutoff_hz / RATE_HZ)
-
+__all__ = ["Q8", "Q16", "Q31", "RATE_HZ", "from_q8", "from_q16", "lpf_alpha", "to_q16", "to_q31"]
 
 @dataclass
 class Measurement:

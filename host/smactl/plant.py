@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from smactl._native._smaplant import ffi, lib
+from smactl.fixedpoint import CTRL_RATE_HZ, lpf_alpha
 
 PARAMS_FILE = pathlib.Path(__file__).resolve().parents[2] / "sim" / "params.toml"
-CTRL_RATE_HZ = 1000
 
 
 def load_params(path: str | pathlib.Path = PARAMS_FILE) -> dict[str, dict[str, float]]:
@@ -24,11 +24,6 @@ def load_params(path: str | pathlib.Path = PARAMS_FILE) -> dict[str, dict[str, f
     with open(path, "rb") as f:
         raw = tomllib.load(f)
     return {sec: {k: v["value"] for k, v in entries.items()} for sec, entries in raw.items()}
-
-
-def lpf_alpha(cutoff_hz: float, rate_hz: float = CTRL_RATE_HZ) -> float:
-    """Coefficient of the first-order digital LPF y += alpha (x - y)."""
-    return 1.0 - math.exp(-2.0 * math.pi * cutoff_hz / rate_hz)
 
 
 def raw_noise_rms(filtered_rms: float, cutoff_hz: float, lsb: float) -> float:

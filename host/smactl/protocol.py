@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from cobs import cobs
 
 from smactl._generated.schema import DICTIONARY, SCHEMA, SCHEMA_HASH
+from smactl.fixedpoint import to_q16  # noqa: F401  (re-exported for encode_command callers)
 
 PROTOCOL_VERSION = SCHEMA["protocol"]["version"]
 FRAME_MAX = SCHEMA["protocol"]["max_frame"]
@@ -151,10 +152,6 @@ def encode_command(name: str, **args) -> tuple[int, bytes]:
     """Command id and payload; q16/q8 fields take raw integers (use to_q16)."""
     cmd = COMMANDS[name]
     return cmd["id"], pack_fields(cmd["args"], args)
-
-
-def to_q16(x: float) -> int:
-    return round(x * 65536)
 
 
 # ---------------------------------------------------------------------------------------
