@@ -29,6 +29,9 @@ static const q31_t Q31_MAX = INT32_MAX;
 static inline int32_t sat_i32(int64_t x)
 {
     int32_t low = (int32_t)x; // GCC: modulo conversion, never a trap
+    // x >> 63 is 0 or -1: >> of a negative value is arithmetic in GCC and Clang
+    // (implementation-defined in C11 6.5.7, not undefined).
+    // cppcheck-suppress [shiftNegativeLHS, shiftTooManyBitsSigned]
     int32_t rail = (int32_t)(x >> 63) ^ INT32_MAX;
     return (low == x) ? low : rail;
 }
@@ -51,21 +54,21 @@ static inline int32_t mul_shift_sat(int32_t a, int32_t b, unsigned shift)
 }
 
 // Saturating sum and difference of two int32 values of the same format.
-// On overflow the true result has a's sign, and (a >> 31) ^ INT32_MAX is the
-// rail of that sign; a select rather than a branch keeps the result visibly 32-bit,
-// so that later widening products stay single SMULL instructions.
+// On overflow the true result has a's sign, so the rail is chosen by a's sign; a
+// select rather than a branch keeps the result visibly 32-bit, so that later
+// widening products stay single SMULL instructions.
 static inline int32_t add_sat(int32_t a, int32_t b)
 {
     int32_t sum;
     int overflow = __builtin_add_overflow(a, b, &sum);
-    return overflow ? ((a >> 31) ^ INT32_MAX) : sum;
+    return overflow ? (INT32_MAX ^ -(int32_t)(a < 0)) : sum;
 }
 
 static inline int32_t sub_sat(int32_t a, int32_t b)
 {
     int32_t diff;
     int overflow = __builtin_sub_overflow(a, b, &diff);
-    return overflow ? ((a >> 31) ^ INT32_MAX) : diff;
+    return overflow ? (INT32_MAX ^ -(int32_t)(a < 0)) : diff;
 }
 
 // Clamp x into [lo, hi]; requires lo <= hi.
