@@ -69,7 +69,8 @@ def test_high_speed_trajectory_while_logging(uart, tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_sigterm_closes_the_log_cleanly(uart, tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_signal_closes_the_log_cleanly(uart, tmp_path, sig):
     out = tmp_path / "term.csv"
     proc = subprocess.Popen([sys.executable, "-m", "smactl.cli", "-d", uart, "log",
                              "--duration", "30", "--out", str(out)],
@@ -77,8 +78,8 @@ def test_sigterm_closes_the_log_cleanly(uart, tmp_path):
     deadline = time.monotonic() + 10
     while (not out.exists() or out.stat().st_size < 20000) and time.monotonic() < deadline:
         time.sleep(0.05)
-    proc.send_signal(signal.SIGTERM)
-    assert proc.wait(timeout=5) == 0
+    proc.send_signal(sig)
+    assert proc.wait(timeout=5) == 0  # a requested end (docs/cli.md)
     log = check_log(out, 200)
     assert out.read_text().endswith("\n")  # the last row is whole
     assert len(log["seq"]) == len(out.read_text().splitlines()) - 1

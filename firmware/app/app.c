@@ -20,7 +20,9 @@ void app_params_changed(int index)
         return;
     }
     if (index == P_MODE && dev.state == STATE_RUNNING) {
-        reference_start(dev.tick + 1u, dev.angle);
+        // The new mode's reference starts where the old one was, so theta_d does not
+        // jump to the measured angle while, e.g., a stream's first setpoint is due.
+        reference_start(dev.tick + 1u, dev.theta_d);
         if (dev.params.v[P_MODE] != MODE_OPENLOOP)
             control_start(dev.angle, dev.u);
         dev.ref.open_loop = dev.u;
@@ -91,6 +93,7 @@ void app_tick(void)
     if (dev.state != STATE_RUNNING)
         u = 0;
     dev.u = u;
+    dev.theta_d = ref.angle;
     dev.angle = sig.angle_filtered;
     dev.dac = io_dac_code(u, v[P_DAC_ZERO_CODE], v[P_DAC_COUNTS_PER_AMP]);
     hal_dac_write(dev.dac);

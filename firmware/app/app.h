@@ -27,6 +27,7 @@ struct device {
     q16_t angle_raw;           // last sample [deg]
     q16_t angle;               // last filtered angle [deg] (raw while not running)
     q16_t u;                   // current applied in the last tick [A]
+    q16_t theta_d;             // reference of the last tick [deg]
     uint16_t adc, dac;         // last codes
     uint32_t loop_us;          // duration of the previous tick's work
 };

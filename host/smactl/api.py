@@ -22,6 +22,7 @@ from smactl.protocol import DeviceError, LinkError, MismatchError, Telemetry
 from smactl.transport import (
     DeviceVanishedError,
     LinkStats,
+    MissingPackageError,
     NoDeviceError,
     PortBusyError,
     SmactlError,
@@ -381,6 +382,7 @@ __all__ = [
     "LinkError",
     "LinkStats",
     "MismatchError",
+    "MissingPackageError",
     "NoDeviceError",
     "Params",
     "PortBusyError",

@@ -17,6 +17,7 @@ import sys
 EXIT_OK, EXIT_ERROR, EXIT_USAGE = 0, 1, 2
 EXIT_NO_DEVICE, EXIT_BUSY, EXIT_VANISHED, EXIT_MISMATCH = 3, 4, 5, 6
 EXIT_PARAM, EXIT_FAULT, EXIT_TIMEOUT, EXIT_REFUSED, EXIT_INTERRUPTED = 7, 8, 9, 10, 130
+EXIT_MISSING_PACKAGE = 11
 PARAM_ERRORS = ("out_of_range", "unknown_param", "wrong_type", "not_while_running")
 
 
@@ -109,6 +110,7 @@ def _device_commands(sub) -> None:
     hold = add("hold", "hold", "run the loop holding an angle until --duration or Ctrl-C")
     hold.add_argument("angle", type=float, help="[deg]")
     hold.add_argument("--duration", type=float, help="seconds (default: until Ctrl-C)")
+    hold.add_argument("--log", help="write 1 kHz telemetry to this CSV")
     run = add("run", "run", "play a paper trajectory or a CSV of moves (to_deg,seconds)")
     run.add_argument("trajectory", help="low, mid, high or FILE.csv")
     run.add_argument("--log", help="write 1 kHz telemetry to this CSV")

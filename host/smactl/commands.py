@@ -18,7 +18,9 @@ import time
 from smactl import api
 from smactl import protocol as p
 
-LOG_SIGNALS = ("theta_d", "theta", "theta_raw", "e", "u", "state", "fault")
+# mode tells which reference produced theta_d (e.g. a stream that ran dry holds its last).
+LOG_SIGNALS = ("theta_d", "theta", "theta_raw", "e", "u", "state", "mode", "fault")
+END_WAIT_S = 1.0  # longest wait for the record of the last command's tick
 
 
 class Terminated(Exception):
@@ -116,13 +118,17 @@ def action(args: argparse.Namespace) -> int:
 
 def hold(args: argparse.Namespace) -> int:
     _catch_signals()
+    _check_log_format(args.log)
     with _connect(args) as dev:
+        writer = _logging(dev, args.log) if args.log else None
         try:
             dev.hold(args.angle)
             st = dev.keepalive(args.duration if args.duration else float("inf"))
             print(f"held {args.angle} deg; state {st['state']}")
         finally:
             _safe_stop(dev)
+            if writer:
+                _end_logging(dev, writer)
     return 0
 
 
@@ -153,13 +159,21 @@ class _Progress:
             return
         s = self.dev.stats()
         rate = (self.writer.rows - self.rows0) / max(now - self.last, 1e-9)
-        total = f"/{self.duration:.0f}" if self.duration else ""
+        total = f"/{self.duration:g}" if self.duration else ""
         line = (f"{now - self.t0:6.1f}{total} s  {self.writer.rows} records  {rate:6.0f}/s  "
                 f"gaps {s.telemetry_gaps}  device dropped {s.device_dropped}  "
                 f"crc {s.crc_errors}  retransmits {s.retransmits}")
         end = "\n" if final or not self.tty else ""
         print(("\r" if self.tty else "") + line, end=end, file=sys.stderr, flush=True)
         self.last, self.rows0 = now, self.writer.rows
+
+
+def _check_log_format(path: str | None, fmt: str | None = None) -> None:
+    """Refuse a log format that cannot be written before a device is opened or moved."""
+    if path:
+        from smactl import logio
+
+        logio.log_format(path, fmt)
 
 
 def _logging(dev: api.Device, path: str, fmt: str | None = None):
@@ -172,6 +186,15 @@ def _logging(dev: api.Device, path: str, fmt: str | None = None):
 
 
 def _end_logging(dev: api.Device, writer) -> None:
+    try:
+        # Over serial the record of the tick that ran the last command (e.g. disarm) is
+        # sent after its ack: wait for it so the log ends in the state that command left.
+        tick = dev.status()["tick"] if dev.transport != "can" else -1
+        deadline = time.monotonic() + END_WAIT_S
+        while writer.last_tick < tick and time.monotonic() < deadline:
+            time.sleep(0.002)
+    except (api.SmactlError, api.LinkError):
+        pass  # the device vanished: log what arrived
     dev.unsubscribe(writer)
     writer.close()
     try:
@@ -182,6 +205,7 @@ def _end_logging(dev: api.Device, writer) -> None:
 
 def log(args: argparse.Namespace) -> int:
     _catch_signals()
+    _check_log_format(args.out, args.format)
     with _connect(args) as dev:
         writer = _logging(dev, args.out, args.format)
         progress = _Progress(dev, writer, args.duration)
@@ -218,6 +242,7 @@ def _is_number(text: str) -> bool:
 def run(args: argparse.Namespace) -> int:
     _catch_signals()
     trajectory = args.trajectory if args.trajectory in api.PRESETS else _read_moves(args.trajectory)
+    _check_log_format(args.log)
     with _connect(args) as dev:
         writer = _logging(dev, args.log) if args.log else None
         try:
@@ -236,6 +261,7 @@ def stream(args: argparse.Namespace) -> int:
     with open(args.file, newline="") as f:
         rows = [r for r in csv.reader(f) if r and _is_number(r[-1])]
     angles = [float(r[-1]) for r in rows]  # one setpoint per 1 ms tick, last column
+    _check_log_format(args.log)
     with _connect(args) as dev:
         writer = _logging(dev, args.log) if args.log else None
         try:
@@ -304,5 +330,7 @@ def tune(args: argparse.Namespace) -> int:
         with _connect(args) as dev:
             for name, value in values.items():
                 dev.params.set(name, value)
-        print(f"written to {args.device}")
+            # Read back in the same session: with -d sim the device ends with this command.
+            for name in values:
+                print(f"{name} = {_format(dev.params.get(name))} on {args.device}")
     return 0

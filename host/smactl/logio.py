@@ -10,10 +10,12 @@ many; close() (called on SIGINT, SIGTERM and SIGHUP by the CLI) writes the rest.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import threading
 
 from smactl import protocol as p
+from smactl.transport import MissingPackageError
 
 FLUSH_ROWS = 250
 HEADER = ("seq", "tick", "dropped")
@@ -37,11 +39,13 @@ class CsvLogWriter:
         self._columns: list[str] | None = None
         self._lock = threading.Lock()
         self.rows = 0
+        self.last_tick = -1
 
     def __call__(self, t: p.Telemetry) -> None:
         with self._lock:
             if self._file is None:
                 return
+            self.last_tick = t.tick
             if self._columns is None:
                 self._columns = _columns(t)
                 self._file.write(",".join((*HEADER, *self._columns)) + "\n")
@@ -65,8 +69,7 @@ class ParquetLogWriter:
     """Collect records and write one Parquet file at close (needs pyarrow)."""
 
     def __init__(self, path: str | os.PathLike):
-        import pyarrow  # noqa: F401 - fail now, not at close, when it is missing
-
+        log_format(path, "parquet")  # fail now, not at close, when pyarrow is missing
         self.path = path
         self._rows: list[p.Telemetry] = []
         self._lock = threading.Lock()
@@ -75,6 +78,10 @@ class ParquetLogWriter:
     @property
     def rows(self) -> int:
         return len(self._rows)
+
+    @property
+    def last_tick(self) -> int:
+        return self._rows[-1].tick if self._rows else -1
 
     def __call__(self, t: p.Telemetry) -> None:
         with self._lock:
@@ -95,9 +102,20 @@ class ParquetLogWriter:
             pq.write_table(pa.table(table), self.path)
 
 
+def log_format(path: str | os.PathLike, fmt: str | None = None) -> str:
+    """'csv' unless fmt is 'parquet' or the path ends in .parquet; MissingPackageError for
+    Parquet without pyarrow, so the CLI can refuse before it opens a device."""
+    if fmt is None:
+        fmt = "parquet" if str(path).endswith(".parquet") else "csv"
+    if fmt == "parquet" and importlib.util.find_spec("pyarrow") is None:
+        raise MissingPackageError("Parquet logs need pyarrow (pip install pyarrow); "
+                                  "or log to CSV with --format csv")
+    return fmt
+
+
 def open_writer(path: str | os.PathLike, fmt: str | None = None):
-    """CSV unless fmt is 'parquet' or the path ends in .parquet."""
-    if fmt == "parquet" or (fmt is None and str(path).endswith(".parquet")):
+    """A ParquetLogWriter or CsvLogWriter, as log_format decides."""
+    if log_format(path, fmt) == "parquet":
         return ParquetLogWriter(path)
     return CsvLogWriter(path)
 

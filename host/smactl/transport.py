@@ -52,6 +52,12 @@ class UnsupportedError(SmactlError):
     exit_code = 1
 
 
+class MissingPackageError(SmactlError):
+    """An optional Python package the request needs is not installed (e.g. pyarrow)."""
+
+    exit_code = 11
+
+
 @dataclass
 class LinkStats:
     """Counters of one link; `device` holds the device's own counters when it reports them."""
