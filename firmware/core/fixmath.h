@@ -11,15 +11,13 @@
 //   q24_t  Q8.24   filtered angle inside the estimator [deg], |x| < 128
 //   q8_t   Q24.8   acceleration [deg/s^2]; Q16.16 would overflow at 32768
 //   q31_t  Q0.31   fractions in [-1, 1): m-bar, filter coefficients
-//   q15_t  Q0.15   lookup-table entries
+//   (the tanh table is unsigned Q0.16, see lut.h)
 typedef int32_t q16_t;
 typedef int32_t q24_t;
 typedef int32_t q8_t;
 typedef int32_t q31_t;
-typedef int16_t q15_t;
 
 static const q16_t Q16_ONE = 65536;
-static const q31_t Q31_MAX = INT32_MAX;
 
 // Saturate a 64-bit intermediate to int32.
 // Scaling and Overflow: none; values outside int32 clamp to INT32_MIN/MAX.

@@ -17,7 +17,7 @@ OUT = ROOT / "host" / "smactl" / "_native"
 # or reads are declared; "...;" lets the compiler fill in the rest.
 CORE_CDEF = """
 typedef int32_t q16_t; typedef int32_t q24_t; typedef int32_t q8_t;
-typedef int32_t q31_t; typedef int16_t q15_t;
+typedef int32_t q31_t;
 
 q16_t tanh_q16(q16_t x);
 q16_t sech2_q16(q16_t x);
