@@ -9,6 +9,7 @@ cli.py imports this module only when a device command runs, so `smactl --help` s
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
 import signal
@@ -116,19 +117,27 @@ def action(args: argparse.Namespace) -> int:
     return 0
 
 
-def hold(args: argparse.Namespace) -> int:
-    _catch_signals()
+@contextlib.contextmanager
+def _running_session(args: argparse.Namespace):
+    """A device that is logged if --log is given and left stopped and disarmed."""
     _check_log_format(args.log)
     with _connect(args) as dev:
         writer = _logging(dev, args.log) if args.log else None
         try:
-            dev.hold(args.angle)
-            st = dev.keepalive(args.duration if args.duration else float("inf"))
-            print(f"held {args.angle} deg; state {st['state']}")
+            yield dev
         finally:
             _safe_stop(dev)
             if writer:
                 _end_logging(dev, writer)
+                print(f"logged {writer.rows} records to {args.log}", file=sys.stderr)
+
+
+def hold(args: argparse.Namespace) -> int:
+    _catch_signals()
+    with _running_session(args) as dev:
+        dev.hold(args.angle)
+        st = dev.keepalive(args.duration if args.duration else float("inf"))
+        print(f"held {args.angle} deg; state {st['state']}")
     return 0
 
 
@@ -242,17 +251,9 @@ def _is_number(text: str) -> bool:
 def run(args: argparse.Namespace) -> int:
     _catch_signals()
     trajectory = args.trajectory if args.trajectory in api.PRESETS else _read_moves(args.trajectory)
-    _check_log_format(args.log)
-    with _connect(args) as dev:
-        writer = _logging(dev, args.log) if args.log else None
-        try:
-            r = dev.run(trajectory, start=args.start, settle_s=args.settle)
-            print(f"played {r.ticks} ticks from device tick {r.start_tick}")
-        finally:
-            _safe_stop(dev)
-            if writer:
-                _end_logging(dev, writer)
-                print(f"logged {writer.rows} records to {args.log}", file=sys.stderr)
+    with _running_session(args) as dev:
+        r = dev.run(trajectory, start=args.start, settle_s=args.settle)
+        print(f"played {r.ticks} ticks from device tick {r.start_tick}")
     return 0
 
 
@@ -261,16 +262,9 @@ def stream(args: argparse.Namespace) -> int:
     with open(args.file, newline="") as f:
         rows = [r for r in csv.reader(f) if r and _is_number(r[-1])]
     angles = [float(r[-1]) for r in rows]  # one setpoint per 1 ms tick, last column
-    _check_log_format(args.log)
-    with _connect(args) as dev:
-        writer = _logging(dev, args.log) if args.log else None
-        try:
-            r = dev.stream(angles, settle_s=args.settle)
-            print(f"streamed {r.ticks} setpoints from device tick {r.start_tick}")
-        finally:
-            _safe_stop(dev)
-            if writer:
-                _end_logging(dev, writer)
+    with _running_session(args) as dev:
+        r = dev.stream(angles, settle_s=args.settle)
+        print(f"streamed {r.ticks} setpoints from device tick {r.start_tick}")
     return 0
 
 
