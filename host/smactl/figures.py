@@ -54,9 +54,10 @@ def phase_portraits(path: pathlib.Path, runs: dict, lambda1: float = 10.0, k: fl
         law = "tdesmc" if surface == "tanh" else "lsmc"
         r = runs[(law, "high")]
         e_dot = np.gradient(r["error"], r["t"])
-        ax.plot(r["error"], e_dot, color="black", lw=0.8, label="simulated, high speed")
-        ax.set_title(f"({'a' if surface == 'tanh' else 'b'}) {surface} surface, lambda1 = "
-                     f"{lambda1:g}")
+        ax.plot(r["error"], e_dot, color="black", lw=0.8,
+                label=f"rig, high speed ({law}, its own gains)")
+        ax.set_title(f"({'a' if surface == 'tanh' else 'b'}) {surface} surface, eq. (8) with "
+                     f"lambda1 = {lambda1:g}")
         ax.set_xlabel("e [deg]")
         ax.set_xlim(-4, 4)
         ax.set_ylim(-45, 45)
