@@ -69,7 +69,7 @@ def test_high_speed_trajectory_while_logging(uart, tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
 def test_signal_closes_the_log_cleanly(uart, tmp_path, sig):
     out = tmp_path / "term.csv"
     proc = subprocess.Popen([sys.executable, "-m", "smactl.cli", "-d", uart, "log",
