@@ -52,6 +52,7 @@ class Sitl:
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                      text=True)
         self.uart = self.can = None
+        self.scheduling: str | None = None  # the SCHED_FIFO report of --sched-fifo
         for line in self.proc.stdout:
             words = line.split()
             if line.startswith("UART pty"):
@@ -60,6 +61,8 @@ class Sitl:
                 self.uart = "socket://" + words[2]
             elif line.startswith("CAN slcan pty"):
                 self.can = words[3]
+            elif line.startswith(("SCHED_FIFO", "mlockall")):
+                self.scheduling = line.strip()
             elif line.startswith("SITL ready"):
                 break
         else:

@@ -2,10 +2,13 @@
 // Copyright (C) 2026 smactl authors
 // SPDX-License-Identifier: MIT
 #define _POSIX_C_SOURCE 200809L
+#include <errno.h>        // errno for the scheduling report
+#include <sched.h>        // sched_setscheduler, SCHED_FIFO
 #include <signal.h>       // sigaction, SIGTERM, SIGINT
 #include <stdio.h>        // printf, fopen
-#include <stdlib.h>       // strtoul, exit
-#include <string.h>       // strcmp
+#include <stdlib.h>       // strtoull, exit
+#include <string.h>       // strcmp, strerror
+#include <sys/mman.h>     // mlockall
 #include "app.h"          // dev (for the trace)
 #include "hal/tick.h"     // app_init, app_poll, app_tick
 #include "native.h"       // the native HAL's set-up calls
@@ -22,12 +25,37 @@ static const char usage[] =
     "usage: sitl [--uart pty|tcp:PORT|none] [--can pty] [--lockstep|--realtime] [--ticks N]\n"
     "            [--seed S] (--plant-params FILE | --external-plant unix:PATH|tcp:PORT)\n"
     "            [--nvm FILE] [--inject kind@tick:value]... [--record FILE] [--replay FILE]\n"
-    "            [--trace FILE]\n";
+    "            [--trace FILE] [--sched-fifo PRIO]\n";
 
 static void fail(const char *what)
 {
     fprintf(stderr, "sitl: %s\n%s", what, usage);
     exit(2);
+}
+
+// A whole decimal number in [0, max], or a clear error: arguments are untrusted.
+static uint64_t number_or_fail(const char *text, uint64_t max)
+{
+    char *end;
+    errno = 0;
+    unsigned long long value = strtoull(text, &end, 10);
+    if (errno || end == text || *end != '\0' || text[0] == '-' || value > max)
+        fail("bad number");
+    return value;
+}
+
+// Real-time mode on a Linux PC (platform notes): SCHED_FIFO and locked memory keep
+// the 1 ms wake-ups prompt. Without the privilege the loop still runs, and says so.
+static void request_realtime(int priority)
+{
+    struct sched_param sp = { .sched_priority = priority };
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+        printf("SCHED_FIFO refused: %s\n", strerror(errno));
+        return;
+    }
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
+        printf("mlockall refused: %s\n", strerror(errno));
+    printf("SCHED_FIFO %d\n", priority);
 }
 
 static FILE *open_or_fail(const char *path, const char *mode)
@@ -44,6 +72,7 @@ int main(int argc, char **argv)
     int lockstep = 1;
     uint32_t ticks = 0;
     uint64_t seed = 1;
+    int fifo_priority = 0;
     FILE *trace = NULL, *record = NULL, *replay = NULL;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -59,13 +88,15 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--can"))
             can = v;
         else if (!strcmp(a, "--ticks"))
-            ticks = (uint32_t)strtoul(v, NULL, 10);
+            ticks = (uint32_t)number_or_fail(v, UINT32_MAX);
         else if (!strcmp(a, "--seed"))
-            seed = strtoull(v, NULL, 10);
+            seed = number_or_fail(v, UINT64_MAX);
         else if (!strcmp(a, "--plant-params"))
             params = v;
         else if (!strcmp(a, "--external-plant"))
             external = v;
+        else if (!strcmp(a, "--sched-fifo"))
+            fifo_priority = (int)number_or_fail(v, 99);
         else if (!strcmp(a, "--nvm"))
             nvm = v;
         else if (!strcmp(a, "--inject")) {
@@ -84,7 +115,7 @@ int main(int argc, char **argv)
         if (native_serial_open_pty() != 0)
             fail("cannot open the UART pty");
     } else if (!strncmp(uart, "tcp:", 4)) {
-        if (native_serial_open_tcp((uint16_t)strtoul(uart + 4, NULL, 10)) != 0)
+        if (native_serial_open_tcp((uint16_t)number_or_fail(uart + 4, UINT16_MAX)) != 0)
             fail("cannot listen on 127.0.0.1");
     } else if (strcmp(uart, "none") != 0) {
         fail("bad --uart");
@@ -105,6 +136,8 @@ int main(int argc, char **argv)
     sigaction(SIGTERM, &sa, NULL);
     sigaction(SIGINT, &sa, NULL);
     signal(SIGPIPE, SIG_IGN);
+    if (fifo_priority > 0 && !lockstep)
+        request_realtime(fifo_priority);
     printf("SITL ready %s\n", lockstep ? "lockstep" : "realtime");
     fflush(stdout);
 
