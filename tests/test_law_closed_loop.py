@@ -7,7 +7,9 @@ SPDX-License-Identifier: MIT
 import numpy as np
 import pytest
 from smactl._native._smacore import ffi, lib
-from smactl.core import Law, Measurement, PidGains, TdesmcGains, from_q8, from_q16, to_q16
+from smactl.core import Law
+from smactl.fixedpoint import from_q8, from_q16, to_q16
+from smactl.gains import Measurement, PidGains, TdesmcGains
 from smactl.reference import reference_of
 
 # theta'' = GAIN u - DAMPING theta' - STIFFNESS theta: 40 deg per A at rest, J/alpha = 5e-4.

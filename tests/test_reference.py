@@ -14,20 +14,10 @@ import math
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from smactl.core import (
-    Q8,
-    Q16,
-    RATE_HZ,
-    Law,
-    Limit,
-    LsmcGains,
-    Measurement,
-    PidGains,
-    TdesmcGains,
-    from_q8,
-    from_q16,
-    to_q16,
-)
+from smactl.core import Law
+from smactl.fixedpoint import CTRL_RATE_HZ as RATE_HZ
+from smactl.fixedpoint import Q8, Q16, from_q8, from_q16, to_q16
+from smactl.gains import Limit, LsmcGains, Measurement, PidGains, TdesmcGains
 from smactl.reference import reference_of
 
 HALF16, HALF24, HALF8 = 0.5 / Q16, 0.5 / (1 << 24), 0.5 / Q8
@@ -43,7 +33,7 @@ measurements = st.builds(
 limits = st.builds(
     Limit,
     u_max=st.floats(0.5, 2.0),
-    slew_per_s=st.one_of(st.just(0.0), st.floats(1.0, 100.0)),
+    slew_per_tick=st.one_of(st.just(0.0), st.floats(0.001, 0.1)),
 )
 tde_common = {
     "lambda1": st.floats(0.5, 50.0),

@@ -11,7 +11,8 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from smactl._native._smaplant import ffi, lib
-from smactl.fixedpoint import CTRL_RATE_HZ, Q16, lpf_alpha, to_q16, to_q31
+from smactl.fixedpoint import CTRL_RATE_HZ, Q16, to_q16
+from smactl.gains import fill_config, from_mapping
 from smactl.plant import RigParams
 
 # Like the firmware, a law starts with no current and holds the trajectory's start this
@@ -37,40 +38,9 @@ DEFAULT_GAINS = {"pid": PAPER_PID, "tdesmc": PAPER_TDESMC,
                  "lsmc": {**PAPER_TDESMC, "lambda1": 10.0}}
 
 
-def _alpha_or_zero(cutoff_hz: float | None) -> int:
-    return to_q31(lpf_alpha(cutoff_hz)) if cutoff_hz else 0
-
-
-def _fill_common(cfg, gains: Mapping[str, float], params: RigParams) -> None:
-    est = cfg.est
-    est.prefilter_order = int(gains.get("prefilter_order", 1))
-    est.prefilter_alpha = to_q31(lpf_alpha(gains.get("prefilter_cutoff",
-                                                   params.sensor["lpf_cutoff"])))
-    est.delay = int(gains.get("delay", 1))
-
-
-def _fill_limit(limit, gains: Mapping[str, float], params: RigParams) -> None:
-    limit.u_max = to_q16(gains.get("u_max", params.rig["vi_max"]))
-    limit.slew_max = to_q16(gains.get("slew_max", 0.0))
-
-
 def _fill_law(cfg, law: str, gains: Mapping[str, float], params: RigParams) -> None:
-    if law == "pid":
-        c = cfg.pid
-        _fill_common(c, gains, params)
-        c.kp, c.ki, c.kd = (to_q16(gains[k]) for k in ("kp", "ki", "kd"))
-        c.deriv_alpha = _alpha_or_zero(gains.get("deriv_cutoff"))
-        _fill_limit(c.limit, gains, params)
-        return
-    c = cfg.tdesmc if law == "tdesmc" else cfg.lsmc
-    _fill_common(c, gains, params)
-    c.tde.mbar = to_q31(gains["mbar"])
-    c.tde.eta_alpha = _alpha_or_zero(gains.get("eta_cutoff"))
-    _fill_limit(c.tde.limit, gains, params)
-    c.lambda1 = to_q16(gains["lambda1"])
-    c.lambda2 = to_q16(gains["lambda2"])
-    if law == "tdesmc":
-        c.k = to_q16(gains["k"])
+    g = from_mapping(law, gains, params.sensor["lpf_cutoff"], params.rig["vi_max"])
+    fill_config(getattr(cfg, law), g)
 
 
 def _fill_trajectory(seq, trajectory: str | Sequence[tuple[float, float, float]]) -> None:
