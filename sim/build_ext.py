@@ -39,7 +39,6 @@ void plant_set_load(struct plant *pl, double load);
 void plant_tick(struct plant *pl, const double *current);
 double plant_angle(const struct plant *pl);
 double plant_wire_force(const struct plant *pl);
-double plant_effective_temperature(const struct plant *pl);
 double plant_logistic(const struct plant *pl, double u);
 void plant_run_hold(struct plant *pl, const double *current, size_t n,
                     double *theta, double *temperature, double *xi);

@@ -119,6 +119,21 @@ def test_s626_dac_rule(params):
     assert rig.code_current(code) == pytest.approx(1.3, abs=0.5 * 0.4 * 10 / 8191)
 
 
+def test_converter_delay_and_lag(params):
+    """A current step reaches the wire one tick late, then rises with the converter pole."""
+    rig = Rig(params)
+    rig.reset(0.0)
+    code = rig.dac_code(1.0)
+    target = rig.code_current(code)
+    assert np.all(rig.drive(code) == 0.0)  # the one-tick transport delay
+    dt, tau = params.plant["substep"], params.rig["vi_lag"]
+    t = dt * np.arange(1, rig.substeps + 1)
+    assert np.allclose(rig.drive(code), target * (1 - np.exp(-t / tau)), rtol=1e-9)
+    for _ in range(20):
+        rising = rig.drive(code)
+    assert rising[-1] == pytest.approx(target, rel=1e-4)
+
+
 def test_adc_quantisation_step(params):
     rig = Rig(params)
     assert rig.angle(8193) - rig.angle(8192) == pytest.approx(0.0183, abs=2e-5)

@@ -136,14 +136,6 @@ class Plant:
         return self._c.s.temperature
 
     @property
-    def effective_temperature(self) -> float:
-        return lib.plant_effective_temperature(self._c)
-
-    @property
-    def xi(self) -> float:
-        return self._c.s.xi
-
-    @property
     def x(self) -> float:
         return self._c.s.x
 
