@@ -5,6 +5,8 @@
 
 static const int64_t Q30_ONE = (int64_t)1 << 30;
 static const int64_t ACCEL_SCALE_MAX = (int64_t)1 << 30;
+// The paper's periods T for the low, mid and high presets (Fig. 5).
+static const uint32_t TRAJ_PAPER_PERIOD_MS[3] = { 60000u, 20000u, 6000u };
 
 void traj_move_quintic(struct traj_move *m, q16_t from, q16_t to, uint32_t ticks)
 {

@@ -47,7 +47,6 @@ struct traj_seq {
 
 // The paper's Fig. 5 presets: 20 -> 40 -> 20 deg, two quintic legs of T/2 each.
 enum traj_speed { TRAJ_LOW, TRAJ_MID, TRAJ_HIGH };
-static const uint32_t TRAJ_PAPER_PERIOD_MS[3] = { 60000u, 20000u, 6000u };
 
 void traj_seq_paper(struct traj_seq *seq, enum traj_speed speed);
 uint32_t traj_seq_ticks(const struct traj_seq *seq);
