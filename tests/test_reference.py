@@ -56,18 +56,20 @@ gains = st.one_of(
         limit=limits,
     ),
 )
+# References near the rest state keep the output off its limits, so the arithmetic is
+# what gets compared; wide ones drive the saturated paths.
+reference_offset = st.one_of(st.floats(-3.0, 3.0), st.floats(-50.0, 50.0))  # theta_d [deg]
+reference_rate = st.one_of(st.floats(-5.0, 5.0), st.floats(-50.0, 50.0))  # theta_d' [deg/s]
+reference_accel = st.one_of(st.floats(-50.0, 50.0), st.floats(-500.0, 500.0))  # [deg/s^2]
 inputs = st.tuples(
-    st.floats(0.0, 60.0),  # theta_d [deg]
-    st.floats(-50.0, 50.0),  # theta_d' [deg/s]
-    st.floats(-500.0, 500.0),  # theta_d'' [deg/s^2]
+    reference_offset, reference_rate, reference_accel,
     st.floats(-5.0, 5.0),  # measured angle relative to the rest angle [deg]
 )
 # In a sequence the measured angle moves at most 0.1 deg per tick (100 deg/s), so the
 # second difference stays inside the Q24.8 acceleration range; beyond it the firmware
 # saturates by design and the unsaturated reference no longer applies.
 sequence = st.lists(
-    st.tuples(st.floats(0.0, 60.0), st.floats(-50.0, 50.0), st.floats(-500.0, 500.0),
-              st.floats(-0.1, 0.1)),
+    st.tuples(reference_offset, reference_rate, reference_accel, st.floats(-0.1, 0.1)),
     min_size=2, max_size=40,
 ).map(lambda steps: [(a, b, c, sum(s[3] for s in steps[: i + 1]))
                      for i, (a, b, c, _) in enumerate(steps)])
@@ -129,8 +131,8 @@ def run_pair(g, rest: tuple[float, float], seq):
     ref.reset(from_q16(to_q16(angle0)), from_q16(to_q16(u0)))
     bound = Bound(law, ref)
     worst = 0.0
-    for theta_d, vel_d, acc_d, delta in seq:
-        q = (to_q16(theta_d), to_q16(vel_d), round(acc_d * Q8), to_q16(angle0 + delta))
+    for offset_d, vel_d, acc_d, delta in seq:
+        q = (to_q16(angle0 + offset_d), to_q16(vel_d), round(acc_d * Q8), to_q16(angle0 + delta))
         u_c = from_q16(law.step_raw(*q))
         u_r = ref.step(from_q16(q[0]), from_q16(q[1]), from_q8(q[2]), from_q16(q[3]))
         tol = bound.step(ref.error_rate, acc_d + abs(ref.error_rate) * RATE_HZ, ref.error)
