@@ -57,5 +57,7 @@ def test_fixed_point_tracks_like_reference(gains):
     rms_ref = closed_loop(
         lambda a, v, c, m: ref.step(from_q16(a), from_q16(v), from_q8(c), from_q16(m)),
         points, noise)
+    print(f"{law.kind}: RMS {rms_fixed:.6f} fixed point, {rms_ref:.6f} reference, "
+          f"{(rms_fixed - rms_ref) / rms_ref:+.3%}")
     assert rms_ref < 0.5  # the loop really tracks
     assert abs(rms_fixed - rms_ref) <= 0.02 * rms_ref, (rms_fixed, rms_ref)
