@@ -13,11 +13,11 @@ import argparse
 import os
 import sys
 
-# Exit codes, one per kind of failure (docs/cli.md).
-EXIT_OK, EXIT_ERROR, EXIT_USAGE = 0, 1, 2
-EXIT_NO_DEVICE, EXIT_BUSY, EXIT_VANISHED, EXIT_MISMATCH = 3, 4, 5, 6
-EXIT_PARAM, EXIT_FAULT, EXIT_TIMEOUT, EXIT_REFUSED, EXIT_INTERRUPTED = 7, 8, 9, 10, 130
-EXIT_MISSING_PACKAGE = 11
+# Exit codes of the errors raised outside transport.SmactlError, whose subclasses carry
+# their own (no device 3, busy 4, vanished 5, device fault 8, missing package 11;
+# docs/cli.md); argparse exits 2 on a usage error.
+EXIT_ERROR, EXIT_MISMATCH, EXIT_PARAM, EXIT_TIMEOUT, EXIT_REFUSED = 1, 6, 7, 9, 10
+EXIT_INTERRUPTED = 130
 PARAM_ERRORS = ("out_of_range", "unknown_param", "wrong_type", "not_while_running")
 
 

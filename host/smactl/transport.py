@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 
 from smactl import protocol as p
 
-ACTIONS = ("arm", "disarm", "run", "stop", "clear_faults", "estop")
 CAN_ACTIONS = {"disarm": 0, "arm": 1, "run": 2, "stop": 3, "clear_faults": 4}
 
 
