@@ -28,8 +28,7 @@ struct plant_params {
     double substep; uint32_t substeps_per_tick;
 };
 struct plant_state {
-    double temperature; double xi; double x; double v; double envelope;
-    double branch_scale; double envelope_l; double latent_factor; int32_t branch;
+    double temperature; double xi; double x; double v; int32_t branch; int32_t turns; ...;
 };
 struct plant { struct plant_state s; ...; };
 int plant_init(struct plant *pl, const struct plant_params *params);
@@ -79,6 +78,7 @@ int loop_run(const struct loop_config *cfg, const struct plant_params *plant_par
 SOURCE = """
 #include <stddef.h>
 #include "loop.h"
+#include "lut.h"
 void plant_run_hold(struct plant *pl, const double *current, size_t n,
                     double *theta, double *temperature, double *xi)
 {

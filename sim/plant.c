@@ -2,7 +2,7 @@
 // Copyright (C) 2026 smactl authors
 // SPDX-License-Identifier: MIT
 #include "plant.h" // struct plant
-#include <math.h>  // exp, log, sqrt, fabs, copysign
+#include <math.h>  // exp, log, sqrt, fabs, copysign, HUGE_VAL
 
 static const double PI = 3.14159265358979323846;
 
@@ -30,14 +30,63 @@ static inline double cooling_l(const struct plant_derived *d, double te)
     return logistic_at(d, te * d->cool_pos_gain + d->cool_pos_offset);
 }
 
-// 1 / (1 + beta |dxi/dTe|) on the active branch at the envelope: heating
-// dxi/dTe = -xi (1 - L) / s_A, cooling dxi/dTe = -(1 - xi) (1 - L) / s_M.
+// Table value of the logistic shaping the active branch: heating L((Te - mu_A) / s_A),
+// cooling L((mu_M - Te) / s_M).
+static inline double branch_l(const struct plant_derived *d, int32_t branch, double te)
+{
+    return (branch == PLANT_HEATING) ? heating_l(d, te) : cooling_l(d, te);
+}
+
+// 1 / (1 + beta |dxi/dTe|) on the active branch at the envelope:
+// dxi/dTe = scale dL/dTe, with |dL/dTe| = L (1 - L) / s.
 static inline double latent_factor(const struct plant_derived *d, const struct plant_state *s)
 {
-    double slope = (s->branch == PLANT_HEATING)
-                       ? s->xi * (1.0 - s->envelope_l) * d->inv_spread_a
-                       : (1.0 - s->xi) * (1.0 - s->envelope_l) * d->inv_spread_m;
+    double inv_spread = (s->branch == PLANT_HEATING) ? d->inv_spread_a : d->inv_spread_m;
+    double slope = fabs(s->branch_scale) * s->envelope_l * (1.0 - s->envelope_l) * inv_spread;
     return 1.0 / (1.0 + d->latent_rise * slope);
+}
+
+// Start the branch of direction s->branch at the present (te, xi). Its target is the
+// turning point before the newest (the newest is where this branch began), or the pure
+// phase (the major branch) when there is none. A loop the start already closes is
+// wiped out first.
+static void start_branch(const struct plant_derived *d, struct plant_state *s, double te)
+{
+    const double dir = (double)s->branch;
+    while (s->turns >= 2 && dir * (te - s->turn[s->turns - 2].te) >= 0.0)
+        s->turns -= 2;
+    double l = branch_l(d, s->branch, te);
+    double target_l = 0.0;
+    double target_xi = (s->branch == PLANT_HEATING) ? 0.0 : 1.0;
+    s->target_te = dir * HUGE_VAL;
+    if (s->turns >= 2) {
+        const struct plant_turn *t = &s->turn[s->turns - 2];
+        s->target_te = t->te;
+        target_l = branch_l(d, s->branch, t->te);
+        target_xi = t->xi;
+    }
+    // A start and a target on one flat stretch of the logistic: hold xi until the target.
+    double span = l - target_l;
+    s->branch_scale = (fabs(span) > 1e-12) ? (s->xi - target_xi) / span : 0.0;
+    s->branch_offset = s->xi - s->branch_scale * l;
+    s->envelope = te;
+    s->envelope_l = l;
+    s->latent_factor = latent_factor(d, s);
+}
+
+// Reverse at the envelope: it becomes a turning point (the oldest pair is forgotten
+// when the stack is full), and the opposite branch starts at te.
+static void reverse(const struct plant_derived *d, struct plant_state *s, double te)
+{
+    if (s->turns == PLANT_MAX_TURNS) {
+        for (int32_t i = 2; i < PLANT_MAX_TURNS; i++)
+            s->turn[i - 2] = s->turn[i];
+        s->turns -= 2;
+    }
+    s->turn[s->turns] = (struct plant_turn){ s->envelope, s->xi };
+    s->turns++;
+    s->branch = -s->branch;
+    start_branch(d, s, te);
 }
 
 int plant_init(struct plant *pl, const struct plant_params *params)
@@ -134,18 +183,16 @@ static double balance_x(const struct plant *pl, double xi)
     return (x < pl->p.x_min) ? pl->p.x_min : ((x > pl->p.x_max) ? pl->p.x_max : x);
 }
 
-// At rest on the major heating branch (K = 1) at effective temperature te.
+// At rest on the major heating branch at effective temperature te.
 static void rest_on_heating_branch(struct plant *pl, double te)
 {
     struct plant_state *s = &pl->s;
-    s->envelope = te;
-    s->envelope_l = heating_l(&pl->d, te);
-    s->xi = s->envelope_l;
+    s->xi = heating_l(&pl->d, te);
     s->x = balance_x(pl, s->xi);
     s->v = 0.0;
     s->branch = PLANT_HEATING;
-    s->branch_scale = 1.0;
-    s->latent_factor = latent_factor(&pl->d, s);
+    s->turns = 0;
+    start_branch(&pl->d, s, te);
     s->temperature = te + pl->d.stress_shift_const + pl->d.stress_shift_slope * s->x;
 }
 
@@ -191,34 +238,25 @@ double plant_set_equilibrium(struct plant *pl, double theta_deg)
 // would give without transformation; return the new xi. Latent heat is coupled
 // implicitly: the envelope moves by (te_pred - T_x) / (1 + beta |dxi/dTe|), so xi and
 // the temperature agree at the end of the step. Inside the reversal band nothing moves.
+// A branch that reaches its target closes the minor loop there and the enclosing
+// branch takes over for the rest of the step.
 static inline double kinetics(const struct plant_params *p, const struct plant_derived *d,
                               struct plant_state *s, double te_pred)
 {
-    if (s->branch == PLANT_HEATING) {
-        if (te_pred > s->envelope) {
-            s->envelope += (te_pred - s->envelope) * s->latent_factor;
-            s->envelope_l = heating_l(d, s->envelope);
-            return s->branch_scale * s->envelope_l;
+    const double dir = (double)s->branch;
+    double ahead = dir * (te_pred - s->envelope);
+    if (ahead > 0.0) {
+        double te = s->envelope + (te_pred - s->envelope) * s->latent_factor;
+        while (dir * (te - s->target_te) >= 0.0) {
+            s->xi = s->turn[s->turns - 2].xi;
+            start_branch(d, s, s->target_te);
         }
-        if (te_pred < s->envelope - p->reversal_band) {
-            s->branch = PLANT_COOLING;
-            s->envelope = te_pred;
-            s->envelope_l = cooling_l(d, te_pred);
-            s->branch_scale = (1.0 - s->xi) / s->envelope_l;
-        }
-        return s->xi;
+        s->envelope = te;
+        s->envelope_l = branch_l(d, s->branch, te);
+        return s->branch_offset + s->branch_scale * s->envelope_l;
     }
-    if (te_pred < s->envelope) {
-        s->envelope += (te_pred - s->envelope) * s->latent_factor;
-        s->envelope_l = cooling_l(d, s->envelope);
-        return 1.0 - s->branch_scale * s->envelope_l;
-    }
-    if (te_pred > s->envelope + p->reversal_band) {
-        s->branch = PLANT_HEATING;
-        s->envelope = te_pred;
-        s->envelope_l = heating_l(d, te_pred);
-        s->branch_scale = s->xi / s->envelope_l;
-    }
+    if (ahead < -p->reversal_band)
+        reverse(d, s, te_pred);
     return s->xi;
 }
 

@@ -77,9 +77,19 @@ struct plant_derived {
     double logistic[PLANT_LOGISTIC_LEN];
 };
 
-// Branch memory of the hysteresis: the active branch, its envelope temperature and
-// the constant that scales the branch through the reversal point.
+// Hysteresis memory. A branch runs from the state at its start towards a target
+// turning point, shaped like the major branch of its direction and scaled to meet
+// the target: xi = offset + scale * L_dir(Te). Turning points not yet wiped out are
+// stacked; when a branch reaches its target the minor loop has closed, both of its
+// turning points are dropped and the enclosing branch resumes (return-point memory).
+// With no turning point left the target is the pure phase: the major branch.
 enum plant_branch { PLANT_HEATING = 1, PLANT_COOLING = -1 };
+enum { PLANT_MAX_TURNS = 16 };
+
+struct plant_turn {
+    double te; // effective temperature at the turning point [degC]
+    double xi; // martensite fraction there
+};
 
 struct plant_state {
     double temperature;   // T [degC]
@@ -87,10 +97,14 @@ struct plant_state {
     double x;             // contraction of the output [m]
     double v;             // its rate [m/s]
     double envelope;      // T_x: the extreme effective temperature on this branch [degC]
-    double branch_scale;  // K: heating xi = K L(u_A); cooling 1 - xi = K L(u_M)
-    double envelope_l;    // L at the envelope
+    double envelope_l;    // L_dir at the envelope
+    double branch_scale;  // xi = branch_offset + branch_scale * L_dir(Te)
+    double branch_offset;
+    double target_te;     // the branch ends here (+-HUGE_VAL for a major branch) [degC]
     double latent_factor; // 1 / (1 + (Delta H / c) |dxi/dTe|) at the envelope
     int32_t branch;       // enum plant_branch
+    int32_t turns;        // turning points in use
+    struct plant_turn turn[PLANT_MAX_TURNS];
 };
 
 struct plant {

@@ -79,11 +79,34 @@ def test_major_hysteresis_has_width_and_minor_loop_stays_inside(params):
     assert minor.max() < major.max() - 5.0
 
 
+def test_return_point_memory_closes_minor_loops_and_wipes_them_out(params):
+    plant = Plant(params)
+    turning = plant.steady_angle(1.36, 25.0)
+    assert plant.steady_angle(1.2, 25.0) < turning - 0.1
+    # Reheated to the same current, the wire comes back to its turning point ...
+    assert plant.steady_angle(1.36, 25.0) == pytest.approx(turning, abs=0.01)
+    # ... and beyond it continues on the major branch, as if the loop never happened.
+    after_loop = plant.steady_angle(1.45, 25.0)
+    plant.reset()
+    assert after_loop == pytest.approx(plant.steady_angle(1.45, 25.0), abs=0.05)
+
+
+def test_repeated_small_reversals_do_not_ratchet(params):
+    plant = Plant(params)
+    start = plant.steady_angle(1.36, 25.0)
+    for _ in range(50):
+        plant.steady_angle(1.33, 3.0)
+        plant.steady_angle(1.36, 3.0)
+    assert plant.angle == pytest.approx(start, abs=0.01)
+
+
 def test_martensite_fraction_stays_in_unit_interval(params):
     plant = Plant(params)
     rng = np.random.default_rng(3)
     xi = plant.run(np.clip(1.3 + 0.4 * rng.standard_normal(30_000), 0.0, 2.0))["xi"]
     assert np.all((xi >= 0.0) & (xi <= 1.0))
+    # Thousands of reversals, overflowing the turning-point stack: xi never jumps.
+    assert np.max(np.abs(np.diff(xi))) < 0.01
 
 
 def test_end_stop_and_slack_wire(params):
