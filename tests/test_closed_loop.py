@@ -28,13 +28,10 @@ def test_different_seeds_give_different_noise():
     assert not np.array_equal(a["theta_meas"], b["theta_meas"])
 
 
-@pytest.mark.xfail(strict=True, reason="not met: with the paper's LPF at 0.62 Hz the paper's PID "
-                   "gains limit-cycle on this plant once settled (RMS 1.6-2.3 deg); at 1 Hz "
-                   "they are stable but 2-3x too good at low and mid speed "
-                   "(docs/plant-model.md, section 5)")
+@pytest.mark.parametrize("seed", [1, 2, 3])
 @pytest.mark.parametrize("trajectory", ["low", "mid", "high"])
-def test_paper_pid_gains_give_the_paper_rms_within_factor_1_5(trajectory):
-    result = closed_loop.run("pid", trajectory=trajectory)
+def test_paper_pid_gains_give_the_paper_rms_within_factor_1_5(trajectory, seed):
+    result = closed_loop.run("pid", trajectory=trajectory, seed=seed)
     paper = PAPER_PID_RMS[trajectory]
     assert paper / 1.5 <= result["rms"] <= paper * 1.5
 
