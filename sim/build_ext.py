@@ -28,7 +28,7 @@ struct plant_params {
     double substep; uint32_t substeps_per_tick;
 };
 struct plant_state {
-    double temperature; double xi; double x; double v; int32_t branch; int32_t turns; ...;
+    double temperature; double xi; double x; double v; int32_t branch; ...;
 };
 struct plant { struct plant_state s; ...; };
 int plant_init(struct plant *pl, const struct plant_params *params);

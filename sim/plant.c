@@ -50,17 +50,18 @@ static inline double latent_factor(const struct plant_derived *d, const struct p
 // turning point before the newest (the newest is where this branch began), or the pure
 // phase (the major branch) when there is none. A loop the start already closes is
 // wiped out first.
-static void start_branch(const struct plant_derived *d, struct plant_state *s, double te)
+static void start_branch(const struct plant_derived *d, struct plant_state *s,
+                         struct plant_turns *turns, double te)
 {
     const double dir = (double)s->branch;
-    while (s->turns >= 2 && dir * (te - s->turn[s->turns - 2].te) >= 0.0)
-        s->turns -= 2;
+    while (turns->count >= 2 && dir * (te - turns->turn[turns->count - 2].te) >= 0.0)
+        turns->count -= 2;
     double l = branch_l(d, s->branch, te);
     double target_l = 0.0;
     double target_xi = (s->branch == PLANT_HEATING) ? 0.0 : 1.0;
     s->target_te = dir * HUGE_VAL;
-    if (s->turns >= 2) {
-        const struct plant_turn *t = &s->turn[s->turns - 2];
+    if (turns->count >= 2) {
+        const struct plant_turn *t = &turns->turn[turns->count - 2];
         s->target_te = t->te;
         target_l = branch_l(d, s->branch, t->te);
         target_xi = t->xi;
@@ -76,17 +77,18 @@ static void start_branch(const struct plant_derived *d, struct plant_state *s, d
 
 // Reverse at the envelope: it becomes a turning point (the oldest pair is forgotten
 // when the stack is full), and the opposite branch starts at te.
-static void reverse(const struct plant_derived *d, struct plant_state *s, double te)
+static void reverse(const struct plant_derived *d, struct plant_state *s,
+                    struct plant_turns *turns, double te)
 {
-    if (s->turns == PLANT_MAX_TURNS) {
+    if (turns->count == PLANT_MAX_TURNS) {
         for (int32_t i = 2; i < PLANT_MAX_TURNS; i++)
-            s->turn[i - 2] = s->turn[i];
-        s->turns -= 2;
+            turns->turn[i - 2] = turns->turn[i];
+        turns->count -= 2;
     }
-    s->turn[s->turns] = (struct plant_turn){ s->envelope, s->xi };
-    s->turns++;
+    turns->turn[turns->count] = (struct plant_turn){ s->envelope, s->xi };
+    turns->count++;
     s->branch = -s->branch;
-    start_branch(d, s, te);
+    start_branch(d, s, turns, te);
 }
 
 int plant_init(struct plant *pl, const struct plant_params *params)
@@ -191,8 +193,8 @@ static void rest_on_heating_branch(struct plant *pl, double te)
     s->x = balance_x(pl, s->xi);
     s->v = 0.0;
     s->branch = PLANT_HEATING;
-    s->turns = 0;
-    start_branch(&pl->d, s, te);
+    pl->turns.count = 0;
+    start_branch(&pl->d, s, &pl->turns, te);
     s->temperature = te + pl->d.stress_shift_const + pl->d.stress_shift_slope * s->x;
 }
 
@@ -241,22 +243,22 @@ double plant_set_equilibrium(struct plant *pl, double theta_deg)
 // A branch that reaches its target closes the minor loop there and the enclosing
 // branch takes over for the rest of the step.
 static inline double kinetics(const struct plant_params *p, const struct plant_derived *d,
-                              struct plant_state *s, double te_pred)
+                              struct plant_state *s, struct plant_turns *turns, double te_pred)
 {
     const double dir = (double)s->branch;
     double ahead = dir * (te_pred - s->envelope);
     if (ahead > 0.0) {
         double te = s->envelope + (te_pred - s->envelope) * s->latent_factor;
         while (dir * (te - s->target_te) >= 0.0) {
-            s->xi = s->turn[s->turns - 2].xi;
-            start_branch(d, s, s->target_te);
+            s->xi = turns->turn[turns->count - 2].xi;
+            start_branch(d, s, turns, s->target_te);
         }
         s->envelope = te;
         s->envelope_l = branch_l(d, s->branch, te);
         return s->branch_offset + s->branch_scale * s->envelope_l;
     }
     if (ahead < -p->reversal_band)
-        reverse(d, s, te_pred);
+        reverse(d, s, turns, te_pred);
     return s->xi;
 }
 
@@ -302,7 +304,7 @@ void plant_tick(struct plant *pl, const double *current)
     // sub-steps so the wire force stays smooth.
     double te = s.temperature - d->stress_shift_const - d->stress_shift_slope * s.x;
     double xi_start = s.xi;
-    double xi_end = kinetics(p, d, &s, te);
+    double xi_end = kinetics(p, d, &s, &pl->turns, te);
     s.temperature += d->latent_rise * (xi_end - xi_start);
     const uint32_t n = p->substeps_per_tick;
     double xi_step = (xi_end - xi_start) * d->inv_substeps;

@@ -91,6 +91,12 @@ struct plant_turn {
     double xi; // martensite fraction there
 };
 
+// Kept apart from struct plant_state so the per-tick copy of the state stays small.
+struct plant_turns {
+    int32_t count;
+    struct plant_turn turn[PLANT_MAX_TURNS];
+};
+
 struct plant_state {
     double temperature;   // T [degC]
     double xi;            // martensite fraction, 1 = cold and elongated
@@ -103,14 +109,13 @@ struct plant_state {
     double target_te;     // the branch ends here (+-HUGE_VAL for a major branch) [degC]
     double latent_factor; // 1 / (1 + (Delta H / c) |dxi/dTe|) at the envelope
     int32_t branch;       // enum plant_branch
-    int32_t turns;        // turning points in use
-    struct plant_turn turn[PLANT_MAX_TURNS];
 };
 
 struct plant {
     struct plant_params p;
     struct plant_derived d;
     struct plant_state s;
+    struct plant_turns turns;
 };
 
 // Check the parameters and derive constants; the plant starts cold (plant_reset).
