@@ -55,7 +55,7 @@ bench: size firmware $(SIM_TARGETS)
 	OPENBLAS_NUM_THREADS=1 $(VPY) benchmarks/bench_closed_loop.py
 
 lint: $(VENV)/.installed
-	$(VPY) -m ruff check host tests firmware/tools benchmarks
+	$(VPY) -m ruff check host tests firmware/tools benchmarks sim
 	cppcheck --quiet --error-exitcode=1 --enable=warning,performance,portability \
 	    --std=c11 --inline-suppr firmware
 
