@@ -11,6 +11,8 @@ import tomllib
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from smactl.plant import PARAMS_FILE, Plant, Rig, RigParams, lpf_alpha
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -98,6 +100,29 @@ def test_repeated_small_reversals_do_not_ratchet(params):
         plant.steady_angle(1.33, 3.0)
         plant.steady_angle(1.36, 3.0)
     assert plant.angle == pytest.approx(start, abs=0.01)
+
+
+def _xi_after(plant, current, seconds):
+    return float(plant.run(np.full(int(seconds * 1000), current))["xi"][-1])
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.floats(0.02, 0.3), min_size=1, max_size=6), st.floats(1.30, 1.42))
+def test_nested_minor_loops_close_at_their_turning_point(amplitudes, top):
+    # Without friction the output cannot stick a little apart from where it stood, so the
+    # stress shift, and with it the effective temperature, comes back exactly.
+    plant = Plant(RigParams.from_file(coulomb_friction=0.0, static_friction=0.0))
+    # Near a turning point the wire creeps (latent heat and r(xi) slow the last kelvin), so the
+    # turning point itself is held long; the loops inside it need not settle.
+    at_top = _xi_after(plant, top, 200.0)
+    # Cool and reheat in nested loops below the turning point, each inside the last.
+    low, high = top - 0.5, top
+    for a in sorted(amplitudes, reverse=True):
+        low = min(high - 0.01, low + a * (high - low))
+        _xi_after(plant, low, 20.0)
+        high = low + 0.5 * (high - low)
+        _xi_after(plant, high, 20.0)
+    assert _xi_after(plant, top, 200.0) == pytest.approx(at_top, abs=1e-5)
 
 
 def test_martensite_fraction_stays_in_unit_interval(params):
