@@ -61,6 +61,7 @@ double rig_normal(struct rig *r);
 void rig_sample_batch(struct rig *r, const double *theta, size_t n, int32_t *code);
 
 enum loop_law { LOOP_PID = 0, LOOP_TDESMC = 1, LOOP_LSMC = 2 };
+static const uint32_t LOOP_NO_LOAD_CHANGE;
 struct loop_config {
     enum loop_law law; struct pid_config pid; struct tdesmc_config tdesmc;
     struct lsmc_config lsmc; struct traj_seq traj; uint32_t ticks; uint32_t settle_ticks;

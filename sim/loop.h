@@ -42,8 +42,8 @@ struct loop_trace {
 
 // Settle the plant at rest at the trajectory's start angle (major heating branch),
 // start the law as the firmware's run command does (from the measured angle and no
-// current), hold the trajectory's start for settle_ticks, then run cfg->ticks of it. Returns 0, -1 on bad parameters, -2 if the start
-// angle is outside the stroke.
+// current), hold the trajectory's start for settle_ticks, then run cfg->ticks of it.
+// Returns 0, -1 on bad parameters, -2 if the start angle is outside the stroke.
 int loop_run(const struct loop_config *cfg, const struct plant_params *plant_params,
              const struct rig_params *rig_params, const struct loop_trace *out);
 

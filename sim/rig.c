@@ -107,20 +107,15 @@ double rig_dac_volts(const struct rig *r, int32_t code)
     return (double)(code - r->p.dac_zero_code) * r->volts_per_count;
 }
 
-static inline double code_current(const struct rig *r, int32_t code)
-{
-    double i = r->p.vi_gain * (double)(code - r->p.dac_zero_code) * r->volts_per_count;
-    return (i < 0.0) ? 0.0 : ((i > r->p.vi_max) ? r->p.vi_max : i);
-}
-
 double rig_code_current(const struct rig *r, int32_t code)
 {
-    return code_current(r, code);
+    double i = r->p.vi_gain * rig_dac_volts(r, code);
+    return (i < 0.0) ? 0.0 : ((i > r->p.vi_max) ? r->p.vi_max : i);
 }
 
 double rig_drive(struct rig *r, int32_t code, double *current)
 {
-    double commanded = code_current(r, code);
+    double commanded = rig_code_current(r, code);
     // The ring holds the last delay_ticks + 1 commands; the oldest one acts now.
     r->queue_head = (r->queue_head + 1u) % RIG_MAX_DELAY;
     r->queue[r->queue_head] = commanded;

@@ -8,6 +8,7 @@ something the function calls or reads. Used by check_integer_only.py and size.py
 """
 
 import dataclasses
+import functools
 import re
 import subprocess
 from collections import deque
@@ -33,13 +34,17 @@ class Program:
     functions: dict[str, Function]
     data_sizes: dict[str, int]  # defined data objects -> bytes
 
-    def referenced(self, name: str) -> list[str]:
-        """What name refers to, with a section reference replaced by its functions."""
+    @functools.cached_property
+    def functions_by_section(self) -> dict[str, list[str]]:
         by_section: dict[str, list[str]] = {}
         for fn in self.functions.values():
             by_section.setdefault(fn.section, []).append(fn.name)
+        return by_section
+
+    def referenced(self, name: str) -> list[str]:
+        """What name refers to, with a section reference replaced by its functions."""
         return [symbol for ref in sorted(self.functions[name].references)
-                for symbol in by_section.get(ref, [ref])]
+                for symbol in self.functions_by_section.get(ref, [ref])]
 
     def callees(self, name: str) -> list[str]:
         return [symbol for symbol in self.referenced(name) if symbol in self.functions]
@@ -99,6 +104,7 @@ def reach(program: Program, roots: list[str]) -> Reach:
             else:
                 result.externals[symbol] = [*chain, symbol]
     return result
+
 
 LISTING_RE = re.compile(r"^\s+([0-9a-f]+):\t[0-9a-f ]+\t(\S+)\s*(.*)$")
 

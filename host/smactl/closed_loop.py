@@ -18,7 +18,6 @@ from smactl.plant import RigParams
 # Like the firmware, a law starts with no current and holds the trajectory's start this
 # long before t = 0: long enough for the wire to reheat and the loop to settle.
 SETTLE_S = 15.0
-NO_LOAD_CHANGE = 0xFFFFFFFF
 LAWS = {"pid": lib.LOOP_PID, "tdesmc": lib.LOOP_TDESMC, "lsmc": lib.LOOP_LSMC}
 PAPER_SPEEDS = {"low": 0, "mid": 1, "high": 2}
 
@@ -79,7 +78,7 @@ def run(law: str = "tdesmc", gains: Mapping[str, float] | None = None,
     n = int(ticks if ticks is not None else lib.traj_seq_ticks(ffi.addressof(cfg.traj)))
     cfg.ticks = n
     cfg.settle_ticks = round(settle_s * CTRL_RATE_HZ)
-    cfg.load_change_tick = NO_LOAD_CHANGE if load_change_tick is None else load_change_tick
+    cfg.load_change_tick = lib.LOOP_NO_LOAD_CHANGE if load_change_tick is None else load_change_tick
     nominal = params.plant["load"]
     cfg.load_after = (load_after if load_after is not None
                       else nominal * (1.0 + params.experiment["load_increase"]))
