@@ -41,12 +41,7 @@ def plant_ns_per_substep(params: RigParams) -> float:
 
 def loop_ns_per_tick(law: str, params: RigParams) -> float:
     """loop_run alone, no per-tick arrays: what one closed loop costs in C."""
-    cfg = ffi.new("struct loop_config *")
-    cfg.law = closed_loop.LAWS[law]
-    closed_loop._fill_law(cfg, law, closed_loop.DEFAULT_GAINS[law], params)
-    lib.traj_seq_paper(ffi.addressof(cfg.traj), closed_loop.PAPER_SPEEDS["low"])
-    cfg.ticks = lib.traj_seq_ticks(ffi.addressof(cfg.traj))
-    cfg.load_change_tick = closed_loop.NO_LOAD_CHANGE
+    cfg = closed_loop.loop_config(law, None, "low", params)
     trace = ffi.new("struct loop_trace *")
     plant_c, rig_c = params.plant_struct(), params.rig_struct()
     return best_of(lambda: lib.loop_run(cfg, plant_c, rig_c, trace)) / cfg.ticks * 1e9

@@ -9,12 +9,16 @@ Run: .venv/bin/python sim/calibrate_pid.py   (about 10 s on 2 cores; docs/plant-
 import os
 from concurrent.futures import ProcessPoolExecutor
 
-import numpy as np
-from smactl import closed_loop
-from smactl.plant import RigParams
+# Before numpy: its OpenBLAS threads spin on a 2-core machine and halve the loops.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-PAPER_PID_RMS = np.array([0.4661, 0.8168, 1.3712])
-SPEEDS = ("low", "mid", "high")
+import numpy as np
+from smactl import closed_loop, experiment
+from smactl.plant import RigParams
+from smactl.protocol import PAPER_PRESETS
+
+PAPER_PID_RMS = np.array(experiment.PAPER["rms"]["pid"])
+SPEEDS = tuple(PAPER_PRESETS)
 CUTOFFS_HZ = np.round(np.arange(0.60, 1.51, 0.05), 2)
 SWEEP_SEEDS = range(1, 7)
 ROBUST_SEEDS = range(1, 4)
@@ -43,7 +47,6 @@ def scaled(name: str, factor: float, base: RigParams) -> dict[str, float]:
 
 
 def main() -> None:
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     base = RigParams.from_file()
     fc = base.sensor["lpf_cutoff"]
     sweep = [({"lpf_cutoff": float(c)}, s) for c in CUTOFFS_HZ for s in SWEEP_SEEDS]

@@ -149,7 +149,7 @@ def test_end_stop_and_slack_wire(params):
 def test_extra_load_needs_more_current(params):
     nominal = Plant(params).set_equilibrium(30.0)
     plant = Plant(params)
-    plant.set_load(params.plant["load"] * (1 + params.experiment["load_increase"]))
+    plant.set_load(params.added_load())
     assert plant.set_equilibrium(30.0) > nominal
 
 

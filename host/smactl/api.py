@@ -30,7 +30,6 @@ from smactl.transport import (
     open_link,
 )
 
-PRESETS = {"low": 0, "mid": 1, "high": 2}
 PRESET_START_DEG = 20.0  # the paper's Fig. 5 trajectories start (and end) here
 ALL_SIGNALS = tuple(p.SIGNALS)
 HEARTBEAT_S = 0.05  # a tenth of the default link_timeout_ms
@@ -66,9 +65,6 @@ class Params:
 
     def __init__(self, link):
         self._link = link
-
-    def names(self) -> list[str]:
-        return list(p.PARAMS)
 
     def get(self, name: str) -> float | int | str:
         """Read one parameter (KeyError for an unknown name)."""
@@ -137,7 +133,9 @@ def _param(name: str) -> p.Param:
 
 
 class Subscription:
-    """A telemetry iterator fed by the link's reader thread; close() (or `with`) ends it."""
+    """A telemetry iterator fed by the link's reader thread; close() (or `with`) ends it.
+
+    overflow counts the records dropped because the queue was full."""
 
     def __init__(self, device: Device, maxsize: int = 100000):
         self._device = device
@@ -233,17 +231,19 @@ class Device:
         """Heartbeat for up to seconds (or until until(status)); DeviceFaultError on a fault."""
         deadline = time.monotonic() + seconds
         while True:
-            st = self.status()
-            if st["fault"]:
-                raise DeviceFaultError(st["fault"])
+            st = self._checked_status()
             if (until and until(st)) or time.monotonic() >= deadline:
                 return st
             time.sleep(min(HEARTBEAT_S, max(0.0, deadline - time.monotonic())))
 
-    def _ensure_running(self, settle_s: float) -> None:
+    def _checked_status(self) -> dict:
         st = self.status()
         if st["fault"]:
             raise DeviceFaultError(st["fault"])
+        return st
+
+    def _ensure_running(self, settle_s: float) -> None:
+        st = self._checked_status()
         if st["state"] == "disarmed":
             self.arm()
             st["state"] = "armed"
@@ -263,20 +263,22 @@ class Device:
         """Play a trajectory and return when it has finished (the loop keeps holding).
 
         trajectory is a paper preset (low, mid, high) or moves (to_deg, seconds), at most
-        eight, played from start [deg]. The loop first holds the start for settle_s.
+        the schema's traj_queue, played from start [deg]. The loop first holds the start for settle_s.
         """
         preset = isinstance(trajectory, str)
-        if preset and trajectory not in PRESETS:
-            raise ValueError(f"trajectory must be one of {sorted(PRESETS)} or a list of moves")
+        if preset and trajectory not in p.PAPER_PRESETS:
+            raise ValueError(f"trajectory must be one of {sorted(p.PAPER_PRESETS)} "
+                             "or a list of moves")
         if start is None:
             start = PRESET_START_DEG
         self.hold(start, settle_s=0.0)
         self.link.command("traj_clear")
         if preset:
-            self.link.command("traj_preset", speed=PRESETS[trajectory])
+            self.link.command("traj_preset", speed=p.PAPER_PRESETS[trajectory])
         else:
-            if not 1 <= len(trajectory) <= p.SCHEMA["protocol"]["traj_queue"]:
-                raise ValueError("a trajectory has 1 to 8 moves")
+            most = p.SCHEMA["protocol"]["traj_queue"]
+            if not 1 <= len(trajectory) <= most:
+                raise ValueError(f"a trajectory has 1 to {most} moves")
             for to, seconds in trajectory:
                 self.link.command("traj_append", to=p.to_q16(to), ticks=round(seconds * 1000))
         ticks = self.link.command("traj_start")["ticks"]
@@ -302,9 +304,7 @@ class Device:
             next_tick += len(part)
             while free < chunk:  # the device buffer is full: wait while it plays
                 time.sleep(chunk / 2000)
-                st = self.status()
-                if st["fault"]:
-                    raise DeviceFaultError(st["fault"])
+                st = self._checked_status()
                 free = p.SCHEMA["protocol"]["stream_buffer"] - (next_tick - st["tick"] - 1)
         self.keepalive(len(angles) / 1000 + 5.0, until=lambda st: st["tick"] >= next_tick)
         self.link.hold(angles[-1])

@@ -89,9 +89,9 @@ def step_responses(params: RigParams) -> dict[str, float | np.ndarray]:
 def load_shift(params: RigParams) -> dict[str, float]:
     """Mid-stroke holding temperature and current, nominal against +118 % load."""
     out = {}
-    for label, factor in (("nominal", 1.0), ("loaded", 1.0 + params.experiment["load_increase"])):
+    for label, load in (("nominal", params.plant["load"]), ("loaded", params.added_load())):
         p = copy.deepcopy(params)
-        p.plant["load"] = params.plant["load"] * factor
+        p.plant["load"] = load
         plant = Plant(p)
         out[f"{label}_current_a"] = plant.set_equilibrium(MID_STROKE_DEG)
         out[f"{label}_temperature_c"] = plant.temperature

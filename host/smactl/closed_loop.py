@@ -14,12 +14,12 @@ from smactl._native._smaplant import ffi, lib
 from smactl.fixedpoint import CTRL_RATE_HZ, Q16, to_q16
 from smactl.gains import fill_config, from_mapping
 from smactl.plant import RigParams
+from smactl.protocol import PAPER_PRESETS
 
 # Like the firmware, a law starts with no current and holds the trajectory's start this
 # long before t = 0: long enough for the wire to reheat and the loop to settle.
 SETTLE_S = 15.0
 LAWS = {"pid": lib.LOOP_PID, "tdesmc": lib.LOOP_TDESMC, "lsmc": lib.LOOP_LSMC}
-PAPER_SPEEDS = {"low": 0, "mid": 1, "high": 2}
 
 # The paper's PSO-PID gains read as volts per degree, times the 0.4 A/V converter.
 PAPER_PID = {"kp": 9.92 * 0.4, "ki": 0.3947 * 0.4, "kd": 0.3987 * 0.4,
@@ -45,14 +45,32 @@ def _fill_law(cfg, law: str, gains: Mapping[str, float], params: RigParams) -> N
 def _fill_trajectory(seq, trajectory: str | Sequence[tuple[float, float, float]]) -> None:
     """A paper preset name, or moves (from_deg, to_deg, seconds) played back to back."""
     if isinstance(trajectory, str):
-        lib.traj_seq_paper(seq, PAPER_SPEEDS[trajectory])
+        lib.traj_seq_paper(seq, PAPER_PRESETS[trajectory])
         return
-    if not 1 <= len(trajectory) <= 8:
-        raise ValueError("a trajectory has 1 to 8 moves")
+    if not 1 <= len(trajectory) <= len(seq.moves):
+        raise ValueError(f"a trajectory has 1 to {len(seq.moves)} moves")
     for i, (start, end, seconds) in enumerate(trajectory):
         lib.traj_move_quintic(ffi.addressof(seq.moves[i]), to_q16(start), to_q16(end),
                               round(seconds * CTRL_RATE_HZ))
     seq.count = len(trajectory)
+
+
+def loop_config(law: str, gains: Mapping[str, float] | None,
+                trajectory: str | Sequence[tuple[float, float, float]], params: RigParams,
+                load_change_tick: int | None = None, load_after: float | None = None,
+                ticks: int | None = None, settle_s: float = 0.0):
+    """The C struct loop_config for one closed loop; arguments as for run()."""
+    if law not in LAWS:
+        raise ValueError(f"law must be one of {sorted(LAWS)}")
+    cfg = ffi.new("struct loop_config *")
+    cfg.law = LAWS[law]
+    _fill_law(cfg, law, {**DEFAULT_GAINS[law], **(gains or {})}, params)
+    _fill_trajectory(ffi.addressof(cfg.traj), trajectory)
+    cfg.ticks = int(ticks if ticks is not None else lib.traj_seq_ticks(ffi.addressof(cfg.traj)))
+    cfg.settle_ticks = round(settle_s * CTRL_RATE_HZ)
+    cfg.load_change_tick = lib.LOOP_NO_LOAD_CHANGE if load_change_tick is None else load_change_tick
+    cfg.load_after = load_after if load_after is not None else params.added_load()
+    return cfg
 
 
 def run(law: str = "tdesmc", gains: Mapping[str, float] | None = None,
@@ -67,22 +85,10 @@ def run(law: str = "tdesmc", gains: Mapping[str, float] | None = None,
     Errors are theta_d minus the true simulated angle (rms, max) and minus the
     measured angle (rms_meas, max_meas), over the recorded ticks.
     """
-    if law not in LAWS:
-        raise ValueError(f"law must be one of {sorted(LAWS)}")
     params = params or RigParams.from_file()
-    gains = {**DEFAULT_GAINS[law], **(gains or {})}
-    cfg = ffi.new("struct loop_config *")
-    cfg.law = LAWS[law]
-    _fill_law(cfg, law, gains, params)
-    _fill_trajectory(ffi.addressof(cfg.traj), trajectory)
-    n = int(ticks if ticks is not None else lib.traj_seq_ticks(ffi.addressof(cfg.traj)))
-    cfg.ticks = n
-    cfg.settle_ticks = round(settle_s * CTRL_RATE_HZ)
-    cfg.load_change_tick = lib.LOOP_NO_LOAD_CHANGE if load_change_tick is None else load_change_tick
-    nominal = params.plant["load"]
-    cfg.load_after = (load_after if load_after is not None
-                      else nominal * (1.0 + params.experiment["load_increase"]))
-
+    cfg = loop_config(law, gains, trajectory, params, load_change_tick, load_after, ticks,
+                      settle_s)
+    n = cfg.ticks
     doubles = ("theta_ref", "theta_true", "theta_meas", "current", "temperature", "xi")
     out: dict[str, np.ndarray | float] = {k: np.empty(n) for k in doubles}
     out["u_q16"] = np.empty(n, dtype=np.int32)
@@ -100,11 +106,15 @@ def run(law: str = "tdesmc", gains: Mapping[str, float] | None = None,
 
     out["t"] = np.arange(n) / CTRL_RATE_HZ
     out["u"] = out["u_q16"] / Q16
+    out.update(error_stats(out))
+    return out
+
+
+def error_stats(out: Mapping[str, np.ndarray]) -> dict[str, np.ndarray | float]:
+    """The error theta_d - true angle with its RMS and max, and both against the measured angle."""
     error = out["theta_ref"] - out["theta_true"]
     error_meas = out["theta_ref"] - out["theta_meas"]
-    out["error"] = error
-    out["rms"] = float(np.sqrt(np.mean(error**2)))
-    out["max"] = float(np.max(np.abs(error)))
-    out["rms_meas"] = float(np.sqrt(np.mean(error_meas**2)))
-    out["max_meas"] = float(np.max(np.abs(error_meas)))
-    return out
+    return {"error": error,
+            "rms": float(np.sqrt(np.mean(error**2))), "max": float(np.max(np.abs(error))),
+            "rms_meas": float(np.sqrt(np.mean(error_meas**2))),
+            "max_meas": float(np.max(np.abs(error_meas)))}

@@ -55,7 +55,7 @@ def info(args: argparse.Namespace) -> int:
         out.update({k: v for k, v in dev.status().items() if k != "fault"})
         if "firmware_version" in out:
             fw = out["firmware_version"]
-            out["firmware_version"] = f"{fw >> 16}.{fw >> 8 & 0xFF}.{fw & 0xFF}"
+            out["firmware_version"] = p.format_version(fw)
             out["schema_hash"] = f"0x{out['schema_hash']:08x}"
         if args.json:
             print(json.dumps(out, indent=2))
@@ -190,7 +190,7 @@ def _logging(dev: api.Device, path: str, fmt: str | None = None):
 
     writer = logio.open_writer(path, fmt)
     dev.subscribe(writer)
-    dev.start_telemetry(LOG_SIGNALS if dev.transport != "can" else api.ALL_SIGNALS, 1)
+    dev.start_telemetry(LOG_SIGNALS, 1)  # over CAN the device's fixed frames
     return writer
 
 
@@ -250,7 +250,7 @@ def _is_number(text: str) -> bool:
 
 def run(args: argparse.Namespace) -> int:
     _catch_signals()
-    trajectory = args.trajectory if args.trajectory in api.PRESETS else _read_moves(args.trajectory)
+    trajectory = args.trajectory if args.trajectory in p.PAPER_PRESETS else _read_moves(args.trajectory)
     with _running_session(args) as dev:
         r = dev.run(trajectory, start=args.start, settle_s=args.settle)
         print(f"played {r.ticks} ticks from device tick {r.start_tick}")

@@ -26,15 +26,17 @@ import numpy as np
 
 from smactl import closed_loop, tune
 from smactl.plant import PARAMS_FILE
+from smactl.protocol import PAPER_PRESETS
 
-SPEEDS = ("low", "mid", "high")
+SPEEDS = tuple(PAPER_PRESETS)
 PAPER = {
     "rms": {"pid": (0.4661, 0.8168, 1.3712), "tdesmc": (0.0573, 0.0677, 0.1299)},
     "max": {"pid": (0.7597, 1.1052, 2.1980), "tdesmc": (0.2356, 0.3468, 0.6475)},
     "load": {"no_load": 0.0680, "added_load": 0.0877, "delta_u_A": 0.0364},
 }
-# The paper's PSO gains in firmware units (volts per degree times the 0.4 A/V converter).
-PAPER_PID_GAINS = {k: closed_loop.PAPER_PID[k] for k in ("kp", "ki", "kd")}
+# Table rows: label, law key in results.json, the paper's row to compare with.
+TABLE_ROWS = (("PID (our PSO)", "pid", "pid"), ("PID (paper gains)", "pid_paper_gains", "pid"),
+              ("TDE-HTSMC", "tdesmc", "tdesmc"))
 
 
 def _run(spec: tuple) -> dict:
@@ -42,7 +44,7 @@ def _run(spec: tuple) -> dict:
     law, gains, trajectory, seed, load = spec
     r = closed_loop.run(law, gains, trajectory, seed=seed,
                         load_change_tick=0 if load else None)
-    keep = ("t", "theta_ref", "theta_true", "theta_meas", "u", "error")
+    keep = ("t", "theta_ref", "theta_true", "u", "error")
     out = {k: r[k] for k in keep}
     out.update({k: float(r[k]) for k in ("rms", "max", "rms_meas", "max_meas")})
     out["noise_A"] = tune.input_noise(r["u"])
@@ -109,7 +111,7 @@ def run_paper(args: argparse.Namespace) -> int:
         specs = {}
         for speed in SPEEDS:
             specs[("pid", speed)] = ("pid", pid_gains, speed, args.seed, False)
-            specs[("pid_paper_gains", speed)] = ("pid", PAPER_PID_GAINS, speed, args.seed, False)
+            specs[("pid_paper_gains", speed)] = ("pid", closed_loop.PAPER_PID, speed, args.seed, False)
             specs[("tdesmc", speed)] = ("tdesmc", tdesmc_gains, speed, args.seed, False)
             specs[("lsmc", speed)] = ("lsmc", tdesmc_gains, speed, args.seed, False)
         specs[("tdesmc_load", "mid")] = ("tdesmc", tdesmc_gains, "mid", args.seed, True)
@@ -145,9 +147,10 @@ def _results(runs, pid_gains, tdesmc_gains, plain, sweep, pso_result, seed) -> d
                                 "delta_u_A": float(np.mean(load["u"]) - np.mean(no_load["u"]))}},
         "plain_paper_form": {"gains": plain, **stats(("tdesmc_plain", "mid"))},
         "pid_gains": {k: pid_gains[k] for k in ("kp", "ki", "kd")},
-        "pid_gains_units": "A/deg, A/(deg s), A s/deg (paper's V-based gains times 0.4 A/V)",
+        "pid_gains_units": "A/deg, A/(deg s), A s/deg (firmware units)",
         "pso": {"iterations": len(pso_result.history), "best_mse_deg2": pso_result.best_cost},
         "tdesmc_params": tdesmc_gains,
+        "lsmc_params": tdesmc_gains,  # the lsmc rows run the TDE-HTSMC's gains and chain
         "mbar_sweep": {"mbar": sweep.mbar, "input_noise_A": sweep.noise_a,
                        "rms_deg": sweep.rms_deg, "chosen": sweep.chosen},
         "paper": PAPER,
@@ -158,14 +161,9 @@ def _results(runs, pid_gains, tdesmc_gains, plain, sweep, pso_result, seed) -> d
 
 def _report(r: dict) -> str:
     t = r["trajectories"]
-    rows_rms = [(name, [t[s][law]["rms_deg"] for s in SPEEDS], PAPER["rms"][ref])
-                for name, law, ref in (("PID (our PSO)", "pid", "pid"),
-                                       ("PID (paper gains)", "pid_paper_gains", "pid"),
-                                       ("TDE-HTSMC", "tdesmc", "tdesmc"))]
-    rows_max = [(name, [t[s][law]["max_deg"] for s in SPEEDS], PAPER["max"][ref])
-                for name, law, ref in (("PID (our PSO)", "pid", "pid"),
-                                       ("PID (paper gains)", "pid_paper_gains", "pid"),
-                                       ("TDE-HTSMC", "tdesmc", "tdesmc"))]
+    rows_rms, rows_max = ([(name, [t[s][law][f"{metric}_deg"] for s in SPEEDS],
+                            PAPER[metric][ref]) for name, law, ref in TABLE_ROWS]
+                          for metric in ("rms", "max"))
     load = r["load"]
     ratio = [t[s]["tdesmc"]["rms_deg"] / t[s]["pid"]["rms_deg"] for s in SPEEDS]
     lines = [

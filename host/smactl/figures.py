@@ -10,7 +10,9 @@ import pathlib
 
 import numpy as np
 
-SPEEDS = ("low", "mid", "high")
+from smactl.protocol import PAPER_PRESETS
+
+SPEEDS = tuple(PAPER_PRESETS)
 PID_STYLE = {"color": "tab:red", "ls": "--", "lw": 1.0, "label": "PID (PSO)"}
 TDE_STYLE = {"color": "black", "lw": 1.0, "label": "TDE-HTSMC"}
 
@@ -55,7 +57,7 @@ def phase_portraits(path: pathlib.Path, runs: dict, lambda1: float = 10.0, k: fl
         r = runs[(law, "high")]
         e_dot = np.gradient(r["error"], r["t"])
         ax.plot(r["error"], e_dot, color="black", lw=0.8,
-                label=f"rig, high speed ({law}, its own gains)")
+                label=f"rig, high speed ({law}, the TDE-HTSMC's gains)")
         ax.set_title(f"({'a' if surface == 'tanh' else 'b'}) {surface} surface, eq. (8) with "
                      f"lambda1 = {lambda1:g}")
         ax.set_xlabel("e [deg]")

@@ -14,6 +14,7 @@ import math
 CTRL_RATE_HZ = 1000  # firmware/core/rate.h
 Q16 = 1 << 16
 Q8 = 1 << 8
+Q24 = 1 << 24
 Q31 = 1 << 31
 
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from smactl._native._smaplant import ffi, lib
-from smactl.fixedpoint import CTRL_RATE_HZ, lpf_alpha
+from smactl.fixedpoint import CTRL_RATE_HZ, from_q16, lpf_alpha, to_q16
 
 PARAMS_FILE = pathlib.Path(__file__).resolve().parents[2] / "sim" / "params.toml"
 
@@ -48,7 +48,7 @@ class RigParams:
 
     @classmethod
     def from_file(cls, path: str | pathlib.Path = PARAMS_FILE, **overrides: float) -> RigParams:
-        """Load the file; keyword overrides name any plant, rig or sensor entry."""
+        """Load the file; keyword overrides name any plant, rig, sensor or experiment entry."""
         sections = load_params(path)
         params = cls(**{name: dict(sections.get(name, {})) for name in
                         ("plant", "rig", "sensor", "experiment")})
@@ -63,6 +63,10 @@ class RigParams:
                     break
             else:
                 raise KeyError(f"unknown parameter {name!r}")
+
+    def added_load(self) -> float:
+        """The external load of the load test: the nominal one plus the file's increase [N]."""
+        return self.plant["load"] * (1.0 + self.experiment["load_increase"])
 
     def noise_rms(self) -> float:
         return raw_noise_rms(self.sensor["filtered_noise_rms"], self.sensor["lpf_cutoff"],
@@ -94,7 +98,7 @@ class Plant:
         if lib.plant_init(self._c, self._params_c) != 0:
             raise ValueError("plant parameters out of range")
         self.substeps = int(self._params_c.substeps_per_tick)
-        self._current = ffi.new("double[]", 32)
+        self._current = ffi.new("double[]", self.substeps)
 
     def reset(self) -> None:
         """Cold, at rest, pure martensite."""
@@ -143,10 +147,6 @@ class Plant:
     def wire_force(self) -> float:
         return lib.plant_wire_force(self._c)
 
-    @property
-    def branch(self) -> int:
-        return self._c.s.branch
-
     def logistic(self, u: float) -> float:
         return lib.plant_logistic(self._c, u)
 
@@ -169,16 +169,12 @@ class Rig:
             raise ValueError("rig parameters out of range")
         self.substeps = int(plant["substeps_per_tick"])
 
-    @property
-    def noise_rms(self) -> float:
-        return self._params_c.noise_rms
-
     def reset(self, current_a: float = 0.0) -> None:
         lib.rig_reset(self._c, current_a)
 
     def dac_code(self, current_a: float) -> int:
         """Firmware-side conversion of a current command [A] (Q16.16 rounded) to a code."""
-        return lib.rig_dac_code(self._c, round(current_a * 65536))
+        return lib.rig_dac_code(self._c, to_q16(current_a))
 
     def dac_volts(self, code: int) -> float:
         return lib.rig_dac_volts(self._c, code)
@@ -202,7 +198,7 @@ class Rig:
 
     def angle(self, code: int) -> float:
         """Firmware-side conversion of an ADC code to an angle [deg] (via Q16.16)."""
-        return lib.rig_angle_q16(self._c, code) / 65536.0
+        return from_q16(lib.rig_angle_q16(self._c, code))
 
     def normals(self, n: int) -> np.ndarray:
         return np.array([lib.rig_normal(self._c) for _ in range(n)])

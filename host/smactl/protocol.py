@@ -21,14 +21,24 @@ from dataclasses import dataclass
 
 from cobs import cobs
 
-from smactl._generated.schema import DICTIONARY, SCHEMA, SCHEMA_HASH
-from smactl.fixedpoint import to_q16  # noqa: F401  (re-exported for encode_command callers)
+from smactl._generated.schema import (
+    DICTIONARY,  # noqa: F401  (re-exported: the handshake's)
+    SCHEMA,
+    SCHEMA_HASH,
+)
+from smactl.fixedpoint import (
+    Q8,
+    Q16,
+    Q24,
+    Q31,
+    to_q16,  # noqa: F401  (re-exported for encode_command callers)
+)
 
 PROTOCOL_VERSION = SCHEMA["protocol"]["version"]
 FRAME_MAX = SCHEMA["protocol"]["max_frame"]
 FIELD_FMT = {"u8": "B", "u16": "H", "u32": "I", "i32": "i", "q16": "i", "q8": "i"}
-FIELD_SCALE = {"q16": 1 << 16, "q8": 1 << 8}
-PARAM_SCALE = {"enum": 1, "u8": 1, "i32": 1, "q16": 1 << 16, "q31": 1 << 31, "q24": 1 << 24}
+FIELD_SCALE = {"q16": Q16, "q8": Q8}
+PARAM_SCALE = {"enum": 1, "u8": 1, "i32": 1, "q16": Q16, "q31": Q31, "q24": Q24}
 PARAM_TYPES = ["enum", "u8", "i32", "q16", "q31", "q24"]
 
 STATES = [s["name"] for s in SCHEMA["state"]]
@@ -36,9 +46,13 @@ ERRORS = [e["name"] for e in SCHEMA["error"]]
 ERROR_DOCS = [e["doc"] for e in SCHEMA["error"]]
 FAULTS = [f["name"] for f in SCHEMA["fault"]]
 SIGNALS = [s["name"] for s in SCHEMA["signal"]]
+SIGNAL_TYPES = {s["name"]: s["type"] for s in SCHEMA["signal"]}
 COMMANDS = {c["name"]: c for c in SCHEMA["command"]}
 MESSAGES = {m["id"]: m for m in SCHEMA["message"]}
 CAN_FRAMES = {c["name"]: c for c in SCHEMA["can"]}
+CAN_FRAMES_BY_CMD = {c["cmd"]: c for c in SCHEMA["can"]}
+# The wire values of traj_preset's speed (firmware/core/traj.h, the paper's Fig. 5).
+PAPER_PRESETS = {"low": 0, "mid": 1, "high": 2}
 MSG_ACK = next(m["id"] for m in SCHEMA["message"] if m["name"] == "ack")
 MSG_TELEMETRY = next(m["id"] for m in SCHEMA["message"] if m["name"] == "telemetry")
 
@@ -52,8 +66,9 @@ class DeviceError(RuntimeError):
 
     def __init__(self, command: str, code: int):
         self.command, self.code = command, code
-        name = ERRORS[code] if code < len(ERRORS) else f"error {code}"
-        doc = ERROR_DOCS[code] if code < len(ERRORS) else "unknown error code"
+        known = code < len(ERRORS)
+        name = ERRORS[code] if known else f"error {code}"
+        doc = ERROR_DOCS[code] if known else "unknown error code"
         self.name = name
         super().__init__(f"{command}: {name} ({doc})")
 
@@ -179,6 +194,10 @@ class Param:
             return self.values.index(value) if isinstance(value, str) else int(value)
         return max(-(1 << 31), min((1 << 31) - 1, round(value * PARAM_SCALE[self.type])))
 
+    def set_args(self, value) -> dict:
+        """The param_set arguments that write value."""
+        return {"id": self.id, "type": self.type_tag, "value": self.to_raw(value)}
+
     def from_raw(self, raw: int):
         if self.type == "enum":
             return self.values[raw] if 0 <= raw < len(self.values) else raw
@@ -224,8 +243,7 @@ def decode_telemetry(payload: bytes) -> Telemetry:
     if len(names) != len(f["values"]):
         raise FrameError("telemetry mask does not match the values")
     raw = dict(zip(names, f["values"], strict=True))
-    types = {s["name"]: s["type"] for s in SCHEMA["signal"]}
-    values = {n: v / FIELD_SCALE[types[n]] if types[n] in FIELD_SCALE else v
+    values = {n: v / FIELD_SCALE[SIGNAL_TYPES[n]] if SIGNAL_TYPES[n] in FIELD_SCALE else v
               for n, v in raw.items()}
     return Telemetry(f["seq"], f["tick"], f["dropped"], values, raw)
 
@@ -250,6 +268,11 @@ def schema_diff(device: dict, host: dict) -> list[str]:
     return out
 
 
+def format_version(fw: int) -> str:
+    """The firmware's version word (major << 16 | minor << 8 | patch) as text."""
+    return f"{fw >> 16}.{fw >> 8 & 0xFF}.{fw & 0xFF}"
+
+
 def check_identity(info: dict, dictionary: bytes) -> dict:
     """Raise MismatchError naming every difference; return the device's schema."""
     problems = []
@@ -263,7 +286,7 @@ def check_identity(info: dict, dictionary: bytes) -> dict:
     if info["schema_hash"] != SCHEMA_HASH:
         fw = info["firmware_version"]
         problems.append(f"schema hash 0x{info['schema_hash']:08x} on the device "
-                        f"(firmware {fw >> 16}.{fw >> 8 & 0xFF}.{fw & 0xFF}), "
+                        f"(firmware {format_version(fw)}), "
                         f"0x{SCHEMA_HASH:08x} on the host")
         problems += schema_diff(device, SCHEMA)
     if problems:
@@ -364,9 +387,9 @@ class Client:
         p = PARAMS[name]
         return p.from_raw(self.command("param_get", id=p.id)["value"])
 
-    def set(self, name: str, value) -> None:
-        p = PARAMS[name]
-        self.command("param_set", id=p.id, type=p.type_tag, value=p.to_raw(value))
+    def set(self, name: str, value) -> int:
+        """Write a parameter; returns the device tick at which it took effect."""
+        return self.command("param_set", **PARAMS[name].set_args(value))["tick"]
 
     def pump(self, seconds: float, until=None, heartbeat: float = 0.05) -> list[Telemetry]:
         """Keep the link alive with heartbeats and collect telemetry for up to seconds,
@@ -412,25 +435,9 @@ def encode_can(name: str, **fields) -> bytes:
 
 def decode_can(arbitration_id: int, data: bytes) -> tuple[int, str, dict]:
     """(node, frame name, fields) of a received frame."""
-    cmd = arbitration_id & 0x1F
-    frame = next((c for c in CAN_FRAMES.values() if c["cmd"] == cmd), None)
+    frame = CAN_FRAMES_BY_CMD.get(arbitration_id & 0x1F)
     if frame is None or len(data) != 8:
         raise FrameError(f"unknown CAN frame 0x{arbitration_id:03x}")
     size = sum(struct.calcsize(FIELD_FMT[t]) for _, t in frame["fields"])
     return arbitration_id >> 5, frame["name"], unpack_fields(frame["fields"], data[:size])
 
-
-__all__ = [
-    "DICTIONARY",
-    "PARAMS",
-    "Client",
-    "DeviceError",
-    "FrameError",
-    "LinkError",
-    "MismatchError",
-    "can_id",
-    "decode_can",
-    "decode_frame",
-    "encode_can",
-    "encode_frame",
-]

@@ -76,14 +76,14 @@ class _TdeLaw:
         self.applied = deque([u] * n, maxlen=n)
         self.eta_hat = u
 
-    def desired_accel(self, e: float, e_dot: float) -> tuple[float, float]:
+    def desired_accel(self, e: float, e_dot: float) -> float:
+        """The feedback part of v (v = theta_d'' + this)."""
         raise NotImplementedError
 
     def step(self, ref_angle: float, ref_velocity: float, ref_accel: float, angle: float) -> float:
         theta, velocity, accel = self.est.update(angle)
         e, e_dot = ref_angle - theta, ref_velocity - velocity
-        shape_terms, self.surface = self.desired_accel(e, e_dot)
-        v = ref_accel + shape_terms
+        v = ref_accel + self.desired_accel(e, e_dot)
         eta = self.applied[0] - self.mbar * accel
         if self.eta_alpha > 0:
             self.eta_hat += self.eta_alpha * (eta - self.eta_hat)
@@ -102,20 +102,17 @@ class Tdesmc(_TdeLaw):
         self.k = law.cfg.k / Q16
         super().__init__(law)
 
-    def desired_accel(self, e: float, e_dot: float) -> tuple[float, float]:
+    def desired_accel(self, e: float, e_dot: float) -> float:
         ke = self.k * e
         th, sech2 = math.tanh(ke), 1.0 / math.cosh(min(abs(ke), 300.0)) ** 2
-        terms = (self.lambda1 * self.k * sech2 + self.lambda2) * e_dot
-        terms += self.lambda1 * self.lambda2 * th
-        return terms, e_dot + self.lambda1 * th
+        return (self.lambda1 * self.k * sech2 + self.lambda2) * e_dot + self.lambda1 * self.lambda2 * th
 
 
 class Lsmc(_TdeLaw):
     """Linear surface s = e' + l1 e: v = theta_d'' + (l1 + l2) e' + l1 l2 e."""
 
-    def desired_accel(self, e: float, e_dot: float) -> tuple[float, float]:
-        terms = (self.lambda1 + self.lambda2) * e_dot + self.lambda1 * self.lambda2 * e
-        return terms, e_dot + self.lambda1 * e
+    def desired_accel(self, e: float, e_dot: float) -> float:
+        return (self.lambda1 + self.lambda2) * e_dot + self.lambda1 * self.lambda2 * e
 
 
 class Pid:

@@ -103,6 +103,14 @@ def serve_external_plant(listener: socket.socket, plant) -> int:
 
     Returns the number of ticks served when the SITL closes the connection.
     """
+    return serve_lockstep(listener, lambda _tick, dac: plant(dac))
+
+
+def serve_lockstep(listener: socket.socket, answer) -> int:
+    """Accept one SITL; answer(tick, dac_code) -> adc_code once per tick, until it closes.
+
+    Returns the number of ticks served.
+    """
     conn, _ = listener.accept()
     with conn:
         if conn.family == socket.AF_INET:
@@ -115,7 +123,7 @@ def serve_external_plant(listener: socket.socket, plant) -> int:
         try:
             while (m := _read_exact(f, 8)) is not None:
                 tick, dac, _flags = struct.unpack("<IHH", m)
-                f.write(struct.pack("<IHH", tick, int(plant(dac)) & 0xFFFF, 0))
+                f.write(struct.pack("<IHH", tick, int(answer(tick, dac)) & 0xFFFF, 0))
                 ticks += 1
         except (ConnectionResetError, BrokenPipeError):
             pass  # the SITL was stopped mid-tick: the session ends like at end-of-file

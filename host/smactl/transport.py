@@ -48,8 +48,6 @@ class DeviceVanishedError(SmactlError):
 class UnsupportedError(SmactlError):
     """The operation does not exist on this transport (e.g. trajectories over CAN)."""
 
-    exit_code = 1
-
 
 class MissingPackageError(SmactlError):
     """An optional Python package the request needs is not installed (e.g. pyarrow)."""
@@ -127,9 +125,7 @@ class SerialLink:
 
     def set(self, name: str, value) -> int:
         """Write a parameter; returns the device tick at which it took effect."""
-        prm = p.PARAMS[name]
-        return self.command("param_set", id=prm.id, type=prm.type_tag,
-                           value=prm.to_raw(value))["tick"]
+        return self._call(self.client.set, name, value)
 
     def action(self, name: str) -> int:
         return self.command(name)["tick"]

@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from smactl import closed_loop, pso
+from smactl.protocol import PAPER_PRESETS
 
-PID_TRAJECTORIES = ("low", "mid", "high")
+PID_TRAJECTORIES = tuple(PAPER_PRESETS)
 # PSO box in firmware units: Kp [A/deg], Ki [A/(deg s)], Kd [A s/deg].
 PID_LOWER, PID_UPPER = (0.0, 0.0, 0.0), (10.0, 4.0, 1.0)
 

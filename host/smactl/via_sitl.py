@@ -11,17 +11,16 @@ configures the firmware's parameters from the same gains, queues [hold the start
 settling time, then the trajectory's moves], and releases the plant on the tick the `run`
 command executes. Everything the firmware sees arrives as telemetry over the pty.
 
-Remaining differences from closed_loop.run (docs/cli.md, "Same numbers through the wire"):
-the firmware starts its law from the measured angle and zero current (state.c), the
-in-process loop from the reference angle and the holding current (sim/loop.c); and the
-firmware's ADC scale is Q8.24 (0.0183 deg/count rounds to 307021/2^24) where sim/rig.c
-uses Q0.32, so about 70 % of the codes map to an angle one Q16.16 step apart.
+Both start the law as the firmware's run command does and convert codes with the
+firmware's own io.h, so the results are identical to closed_loop.run's
+(tests/test_e2e_via_sitl.py).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import queue
 import socket
 import tempfile
 import threading
@@ -33,8 +32,9 @@ import numpy as np
 from smactl import closed_loop
 from smactl import protocol as p
 from smactl._native._smaplant import ffi, lib
+from smactl.gains import PidGains, from_mapping
 from smactl.plant import RigParams, lpf_alpha
-from smactl.sitl import HELLO, Sitl, _read_exact
+from smactl.sitl import Sitl, serve_lockstep
 
 SIGNALS = ("theta_d", "theta_raw", "u", "state", "fault")
 BACKLOG_TICKS = 200  # the plant runs at most this far ahead of the telemetry received
@@ -42,32 +42,31 @@ BACKLOG_TICKS = 200  # the plant runs at most this far ahead of the telemetry re
 
 def firmware_params(law: str, gains: Mapping[str, float], params: RigParams) -> dict:
     """The firmware parameters that configure `law` like closed_loop.run(law, gains)."""
-    g = {**closed_loop.DEFAULT_GAINS[law], **gains}
-    cutoff = g.get("prefilter_cutoff", params.sensor["lpf_cutoff"])
-    out = {"law": law, "prefilter_order": int(g.get("prefilter_order", 1)),
-           "prefilter_alpha": lpf_alpha(cutoff), "est_delay": int(g.get("delay", 1)),
-           "i_max": g.get("u_max", params.rig["vi_max"]), "slew_max": g.get("slew_max", 0.0),
+    g = from_mapping(law, {**closed_loop.DEFAULT_GAINS[law], **gains},
+                     params.sensor["lpf_cutoff"], params.rig["vi_max"])
+    out = {"law": law, "prefilter_order": g.meas.prefilter_order,
+           "prefilter_alpha": lpf_alpha(g.meas.prefilter_hz), "est_delay": g.meas.delay,
+           "i_max": g.limit.u_max, "slew_max": g.limit.slew_per_tick,
            # closed_loop has no protection layer: no watchdog (lockstep outruns the wall
            # clock) and an i2t budget the paper's runs cannot reach.
            "link_timeout_ms": 0, "i2t_limit": 100.0}
-    if law == "pid":
-        out.update(pid_kp=g["kp"], pid_ki=g["ki"], pid_kd=g["kd"],
-                   pid_deriv_alpha=lpf_alpha(g["deriv_cutoff"]) if g.get("deriv_cutoff")
-                   else 0.0)
+    if isinstance(g, PidGains):
+        out.update(pid_kp=g.kp, pid_ki=g.ki, pid_kd=g.kd,
+                   pid_deriv_alpha=lpf_alpha(g.deriv_hz) if g.deriv_hz else 0.0)
         return out
-    eta = g.get("eta_cutoff")
-    out.update(mbar=g["mbar"], eta_alpha=lpf_alpha(eta) if eta else 0.0, lambda2=g["lambda2"])
+    out.update(mbar=g.mbar, eta_alpha=lpf_alpha(g.eta_hz) if g.eta_hz else 0.0,
+               lambda2=g.lambda2)
     if law == "tdesmc":
-        out.update(lambda1=g["lambda1"], k=g["k"])
+        out.update(lambda1=g.lambda1, k=g.k)
     else:
-        out["lsmc_lambda"] = g["lambda1"]
+        out["lsmc_lambda"] = g.lambda1
     return out
 
 
 def paper_moves(trajectory: str) -> list[tuple[int, int, int]]:
     """The preset's moves as (from_q16, to_q16, ticks), from the core's own table."""
     seq = ffi.new("struct traj_seq *")
-    lib.traj_seq_paper(seq, closed_loop.PAPER_SPEEDS[trajectory])
+    lib.traj_seq_paper(seq, p.PAPER_PRESETS[trajectory])
     moves = (seq.moves[i] for i in range(seq.count))
     return [(getattr(m, "from"), getattr(m, "from") + m.delta, m.ticks) for m in moves]
 
@@ -113,19 +112,7 @@ class LockstepPlant:
         return self.code
 
     def serve(self, listener: socket.socket) -> None:
-        conn, _ = listener.accept()
-        with conn:
-            f = conn.makefile("rwb", buffering=0)
-            if _read_exact(f, 8) != HELLO:
-                raise ConnectionError("not an smactl SITL (bad hello)")
-            f.write(HELLO)
-            try:
-                while (m := _read_exact(f, 8)) is not None:
-                    tick, dac = int.from_bytes(m[:4], "little"), int.from_bytes(m[4:6], "little")
-                    code = self.answer(tick, dac)
-                    f.write(m[:4] + (code & 0xFFFF).to_bytes(2, "little") + bytes(2))
-            except (ConnectionResetError, BrokenPipeError):
-                pass  # the SITL was stopped mid-tick
+        serve_lockstep(listener, self.answer)
 
 
 def _send_raw(client: p.Client, name: str, **args) -> int:
@@ -139,7 +126,10 @@ def _send_raw(client: p.Client, name: str, **args) -> int:
 def _await_acks(client: p.Client, seqs: dict[int, str], timeout: float = 5.0) -> None:
     deadline = time.monotonic() + timeout
     while seqs:
-        seq, ack = client.acks.get(timeout=max(0.0, deadline - time.monotonic()))
+        try:
+            seq, ack = client.acks.get(timeout=max(0.0, deadline - time.monotonic()))
+        except queue.Empty:
+            raise p.LinkError(f"no ack for {', '.join(seqs.values())}") from None
         if seq in seqs:
             status = p.unpack_fields(p.MESSAGES[p.MSG_ACK]["fields"], ack)["status"]
             name = seqs.pop(seq)
@@ -185,16 +175,15 @@ def run(law: str = "tdesmc", gains: Mapping[str, float] | None = None,
             c.on_telemetry = on_record
             plant.pause.set()
             time.sleep(0.05)  # the SITL now waits for the plant in its next tick
-            mask = p.PARAMS["telem_signals"]
-            seqs = {_send_raw(c, "param_set", id=mask.id, type=mask.type_tag,
-                              value=p.signal_mask(SIGNALS)): "telemetry on",
-                    _send_raw(c, "param_set", id=p.PARAMS["telem_decimation"].id,
-                              type=mask.type_tag, value=1): "decimation",
+            signals = p.PARAMS["telem_signals"].set_args(p.signal_mask(SIGNALS))
+            seqs = {_send_raw(c, "param_set", **signals): "telemetry on",
+                    _send_raw(c, "param_set", **p.PARAMS["telem_decimation"].set_args(1)):
+                        "decimation",
                     _send_raw(c, "run"): "run"}
             time.sleep(0.05)  # let the pty deliver the frames before the tick proceeds
             plant.release.set()
             _await_acks(c, seqs)
-            last = plant_tick_end = None
+            plant_tick_end = None
             deadline = time.monotonic() + 60 + n / 1000
             while time.monotonic() < deadline:
                 if plant.live_from is not None:
@@ -219,12 +208,7 @@ def run(law: str = "tdesmc", gains: Mapping[str, float] | None = None,
            "theta_true": np.array([plant.true_angle[first + k] for k in range(n)]),
            "u": np.array([t.values["u"] for t in window]),
            "t": np.arange(n) / 1000.0, "telemetry_dropped": last.dropped}
-    out["error"] = out["theta_ref"] - out["theta_true"]
-    error_meas = out["theta_ref"] - out["theta_meas"]
-    out["rms"] = float(np.sqrt(np.mean(out["error"] ** 2)))
-    out["max"] = float(np.max(np.abs(out["error"])))
-    out["rms_meas"] = float(np.sqrt(np.mean(error_meas**2)))
-    out["max_meas"] = float(np.max(np.abs(error_meas)))
+    out.update(closed_loop.error_stats(out))
     return out
 
 
