@@ -39,9 +39,8 @@ void app_init(void)
 {
     dev = (struct device){ .state = STATE_DISARMED };
     param_load_defaults();
-    store_load(); // keeps the defaults when no valid set is stored
-    control_configure(0, 0);
-    dev.telemetry.countdown = 1;
+    if (store_load() != ERR_OK) // a stored set configures the law itself
+        control_configure(0, 0);
 }
 
 void app_poll(void)
@@ -58,8 +57,6 @@ static q16_t running_output(struct ctrl_signals *sig, struct traj_point *ref, ui
 {
     int underrun = 0;
     if (dev.params.v[P_MODE] == MODE_OPENLOOP) {
-        *ref = (struct traj_point){ .angle = dev.angle_raw };
-        sig->angle_filtered = dev.angle_raw;
         return output_limit_apply(&dev.control.limit, dev.ref.open_loop, dev.u);
     }
     reference_eval(dev.tick, ref, &underrun);

@@ -1,4 +1,4 @@
-// The device: every piece of state the application keeps, and its top-level entry points
+// The device: the application's state (link counters apart) and its top-level entry points
 // Copyright (C) 2026 smactl authors
 // SPDX-License-Identifier: MIT
 #ifndef SMACTL_APP_H
@@ -11,7 +11,6 @@
 #include "param.h"     // struct params
 #include "reference.h" // struct reference
 #include "safety.h"    // struct safety
-#include "signals.h"   // struct ctrl_signals
 #include "telemetry.h" // struct telemetry
 
 struct device {

@@ -2,9 +2,9 @@
 // Copyright (C) 2026 smactl authors
 // SPDX-License-Identifier: MIT
 #include "canbus.h"  // declarations
-#include "app.h"     // dev
+#include "app.h"     // dev, period_due, param_find (generated/proto.h)
 #include "hal/can.h" // hal_can_recv, hal_can_send
-#include "param.h"   // param_write, param_find
+#include "param.h"   // param_write
 #include "state.h"   // state_request
 
 enum { CAN_RX_PER_POLL = 16 };
@@ -75,24 +75,11 @@ void canbus_poll(void)
     }
 }
 
-// Count down a cyclic period; true when the frame is due.
-static int due(uint16_t *countdown, int32_t period)
-{
-    if (period == 0)
-        return 0;
-    if (*countdown > 1u) {
-        (*countdown)--;
-        return 0;
-    }
-    *countdown = (uint16_t)period;
-    return 1;
-}
-
 void canbus_tick(const int32_t sig[SIG_COUNT])
 {
     struct canbus *c = &dev.canbus;
     uint8_t data[8];
-    if (due(&c->heartbeat_countdown, dev.params.v[P_CAN_HEARTBEAT_MS])) {
+    if (period_due(&c->heartbeat_countdown, dev.params.v[P_CAN_HEARTBEAT_MS])) {
         struct can_heartbeat hb = {
             .state = dev.state, .mode = (uint8_t)dev.params.v[P_MODE],
             .law = (uint8_t)dev.params.v[P_LAW], .flags = dev.ref.stream.count > 0,
@@ -101,7 +88,7 @@ void canbus_tick(const int32_t sig[SIG_COUNT])
         can_heartbeat_encode(&hb, data);
         send(CAN_HEARTBEAT, data);
     }
-    if (due(&c->telem_countdown, dev.params.v[P_CAN_TELEM_MS])) {
+    if (period_due(&c->telem_countdown, dev.params.v[P_CAN_TELEM_MS])) {
         struct can_telem_angle a = { .theta_d = sig[SIG_THETA_D], .theta = sig[SIG_THETA] };
         struct can_telem_current b = { .u = sig[SIG_U], .e = sig[SIG_E] };
         can_telem_angle_encode(&a, data);

@@ -1,4 +1,4 @@
-// Bitwise CRCs: no tables, a few hundred cycles per telemetry frame
+// Bitwise CRCs: no tables, at the cost of a loop per bit
 // Copyright (C) 2026 smactl authors
 // SPDX-License-Identifier: MIT
 #include "crc.h" // declarations

@@ -5,7 +5,7 @@
 #define SMACTL_IO_H
 
 #include <stdint.h>  // int32_t, uint16_t
-#include "fixmath.h" // q16_t, q24_t, sat_i32, clamp_i32
+#include "fixmath.h" // q16_t, q24_t, sat_i32, clamp_i32, rshift_round_i64
 #include "hal/dac.h" // DAC_FULL_SCALE
 
 // angle = zero_angle + (code - zero_code) * deg_per_count.
@@ -16,8 +16,7 @@ static inline q16_t io_adc_angle(uint16_t code, int32_t zero_code, q16_t zero_an
                                  q24_t deg_per_count)
 {
     int64_t counts = (int64_t)code - zero_code;
-    int64_t angle = ((counts * deg_per_count + 128) >> 8) + zero_angle;
-    return sat_i32(angle);
+    return sat_i32(rshift_round_i64(counts * deg_per_count, 8u) + zero_angle);
 }
 
 // code = zero_code + u * counts_per_amp, rounded half up, clamped to the DAC range.
@@ -25,7 +24,7 @@ static inline q16_t io_adc_angle(uint16_t code, int32_t zero_code, q16_t zero_an
 // and cannot overflow; the result is an integer code clamped to [0, DAC_FULL_SCALE].
 static inline uint16_t io_dac_code(q16_t u, int32_t zero_code, q16_t counts_per_amp)
 {
-    int64_t counts = ((int64_t)u * counts_per_amp + ((int64_t)1 << 31)) >> 32;
+    int64_t counts = rshift_round_i64((int64_t)u * counts_per_amp, 32u);
     return (uint16_t)clamp_i32(sat_i32(counts + zero_code), 0, DAC_FULL_SCALE);
 }
 

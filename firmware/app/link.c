@@ -10,7 +10,7 @@
 struct link link = { .last_seq = -1 };
 struct link_stats stats;
 
-enum { FRAME_OVERHEAD = 4, ACK_HEADER = 8 }; // seq, msg, crc16; + status, tick, command
+enum { FRAME_OVERHEAD = 4, ACK_HEADER = 6 }; // seq, msg, crc16; ack: status, tick, command
 _Static_assert((int)ACK_HEADER + 14 + (int)DICT_CHUNK + (int)FRAME_OVERHEAD <= (int)FRAME_MAX,
                "the largest reply (identify) must fit a frame");
 
@@ -39,18 +39,17 @@ static void execute(uint8_t seq, uint8_t msg, const uint8_t *payload, uint8_t n)
 {
     uint8_t *ack = link.last_ack;
     struct reply r = { .buf = ack + ACK_HEADER, .len = 0 };
-    enum error_code status = msg < 128u ? command_dispatch(msg, payload, n, &r)
-                                        : ERR_UNKNOWN_COMMAND;
+    enum error_code status = command_dispatch(msg, payload, n, &r);
     if (status == ERR_UNKNOWN_COMMAND)
         stats.rx_unknown++;
     if (status != ERR_OK)
         r.len = 0;
-    put_u8(ack + 2, (uint8_t)status);
-    put_u32(ack + 3, dev.tick);
-    put_u8(ack + 7, msg);
+    put_u8(ack, (uint8_t)status);
+    put_u32(ack + 1, dev.tick);
+    put_u8(ack + 5, msg);
     link.last_seq = seq;
-    link.last_ack_len = (uint8_t)(6u + r.len);
-    link_send(seq, MSG_ACK, ack + 2, link.last_ack_len);
+    link.last_ack_len = (uint8_t)(ACK_HEADER + r.len);
+    link_send(seq, MSG_ACK, ack, link.last_ack_len);
 }
 
 // A checked frame: seq, msg, payload (CRC removed).
@@ -61,7 +60,7 @@ static void deliver(const uint8_t *f, uint8_t n)
     dev.safety.last_rx_tick = dev.tick;
     if (msg != CMD_IDENTIFY && link.last_seq == seq) {
         stats.rx_dup++;
-        link_send(seq, MSG_ACK, link.last_ack + 2, link.last_ack_len);
+        link_send(seq, MSG_ACK, link.last_ack, link.last_ack_len);
         return;
     }
     execute(seq, msg, f + 2, (uint8_t)(n - 2u));

@@ -7,7 +7,7 @@
 #include <stdint.h>          // fixed-width types
 #include "generated/proto.h" // FRAME_MAX
 
-// Receive-side counters and the duplicate cache. Not part of struct device because a
+// Link, telemetry and loop-timing counters. Not part of struct device because a
 // rejected frame must change nothing but these.
 struct link_stats {
     uint32_t rx_ok, rx_crc, rx_cobs, rx_size, rx_dup, rx_unknown;
@@ -23,7 +23,7 @@ struct link {
     uint16_t rx_len;
     uint8_t rx_overflow;         // discard until the next delimiter
     int16_t last_seq;            // -1 before the first command
-    uint8_t last_ack[FRAME_MAX]; // the raw (unencoded) ack sent for last_seq
+    uint8_t last_ack[FRAME_MAX]; // the ack payload sent for last_seq (resent on a duplicate)
     uint8_t last_ack_len;
 };
 

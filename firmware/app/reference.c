@@ -13,6 +13,17 @@ void reference_start(uint32_t tick, q16_t angle)
     r->stream.last[0] = r->stream.last[1] = angle;
 }
 
+_Static_assert((STREAM_BUFFER & (STREAM_BUFFER - 1)) == 0, "the stream ring is masked");
+_Static_assert((int)TRAJ_QUEUE == (int)TRAJ_SEQ_MAX, "the schema's queue is the core's sequence");
+
+// Drop the setpoint at the head of the stream.
+static inline void stream_pop(struct stream *s)
+{
+    s->head = (uint16_t)((s->head + 1u) & (STREAM_BUFFER - 1u));
+    s->count--;
+    s->first_tick++;
+}
+
 // The stream setpoint due at tick, with rate and acceleration from its backward differences.
 // Scaling and Overflow: differences of Q16.16 angles, times 1000 (Q16.16 deg/s) and 10^6
 // shifted to Q24.8 (deg/s^2), each formed in int64 and saturated.
@@ -20,18 +31,13 @@ static int stream_eval(uint32_t tick, struct traj_point *out)
 {
     struct stream *s = &dev.ref.stream;
     // Setpoints whose tick has passed (the stream started while not running) are skipped.
-    while (s->count > 0 && (int32_t)(tick - s->first_tick) > 0) {
-        s->head = (uint16_t)((s->head + 1u) & (STREAM_BUFFER - 1u));
-        s->count--;
-        s->first_tick++;
-    }
+    while (s->count > 0 && (int32_t)(tick - s->first_tick) > 0)
+        stream_pop(s);
     int played = s->count > 0 && s->first_tick == tick;
     q16_t angle = s->last[0];
     if (played) {
         angle = s->angle[s->head];
-        s->head = (uint16_t)((s->head + 1u) & (STREAM_BUFFER - 1u));
-        s->count--;
-        s->first_tick++;
+        stream_pop(s);
         s->primed = 1;
     }
     int64_t d1 = (int64_t)angle - s->last[0];
@@ -39,7 +45,7 @@ static int stream_eval(uint32_t tick, struct traj_point *out)
     out->angle = angle;
     out->velocity = played ? sat_i32(d1 * CTRL_RATE_HZ) : 0;
     out->accel = played ? sat_i32((d2 * CTRL_RATE_HZ * CTRL_RATE_HZ) >> 8) : 0;
-    s->last[1] = played ? s->last[0] : angle;
+    s->last[1] = s->last[0]; // unplayed, angle is last[0] already
     s->last[0] = angle;
     return !played && s->primed;
 }

@@ -8,13 +8,8 @@ void telemetry_tick(uint32_t tick, const int32_t sig[SIG_COUNT])
 {
     struct telemetry *t = &dev.telemetry;
     uint32_t mask = (uint32_t)dev.params.v[P_TELEM_SIGNALS];
-    if (mask == 0)
+    if (mask == 0 || !period_due(&t->countdown, dev.params.v[P_TELEM_DECIMATION]))
         return;
-    if (t->countdown > 1u) {
-        t->countdown--;
-        return;
-    }
-    t->countdown = (uint16_t)dev.params.v[P_TELEM_DECIMATION];
     uint8_t p[16 + 4 * SIG_COUNT];
     uint8_t n = 16;
     for (int i = 0; i < SIG_COUNT; i++) {

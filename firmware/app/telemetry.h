@@ -12,6 +12,20 @@ struct telemetry {
     uint16_t countdown; // ticks to the next frame
 };
 
+// Count down a cyclic period of ticks; true when the frame is due. A period of 0
+// never is. Shared by the serial telemetry and the CAN frames.
+static inline int period_due(uint16_t *countdown, int32_t period)
+{
+    if (period == 0)
+        return 0;
+    if (*countdown > 1u) {
+        (*countdown)--;
+        return 0;
+    }
+    *countdown = (uint16_t)period;
+    return 1;
+}
+
 // Called every tick with this tick's signal values.
 void telemetry_tick(uint32_t tick, const int32_t sig[SIG_COUNT]);
 

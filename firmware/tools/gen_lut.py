@@ -9,7 +9,7 @@ import pathlib
 
 import numpy as np
 
-# The table span and step; lut.c derives its index arithmetic from the same numbers.
+# The table span and step; they must match TANH_LUT_LEN and TANH_LUT_STEP_LOG2 in lut.h.
 # sech^2 = 1 - tanh^2 comes from the same table: with Q0.16 entries its error stays
 # below 1e-4 (a Q0.15 table would miss it).
 LUT_SPAN = 8

@@ -51,7 +51,6 @@ enum fault_bit {
     FAULT_OVERRUN = 1u << 7, // overrun_limit consecutive control periods longer than loop_budget_us.
     FAULT_STREAM_UNDERRUN = 1u << 8, // Stream buffer ran dry while stream_underrun = fault.
 };
-enum { FAULT_COUNT = 9 };
 
 enum signal_index {
     SIG_THETA_D, // Reference angle.
@@ -180,8 +179,8 @@ enum can_cmd {
     CAN_TELEM_CURRENT = 9,
 };
 
+// Names live in the dictionary only: the firmware never needs them.
 struct param_def {
-    const char *name;
     uint16_t id;
     uint8_t type;
     uint8_t runtime; // may change while RUNNING
@@ -193,7 +192,6 @@ extern const struct param_def param_table[PARAM_COUNT];
 // Index of the parameter with this id, or -1.
 int param_find(uint16_t id);
 
-extern const char *const error_text[ERR_COUNT];
 extern const uint8_t dictionary[15068];
 enum { DICTIONARY_LEN = 15068 };
 

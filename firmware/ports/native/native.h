@@ -20,7 +20,7 @@ int native_pty_open(const char *label);
 int native_serial_open_pty(void);
 int native_serial_open_tcp(uint16_t port);
 void native_serial_record(FILE *f);
-int native_serial_replay(FILE *f);
+void native_serial_replay(FILE *f);
 void native_serial_poll(uint32_t tick); // pull received bytes for this tick
 void native_serial_flush(void);         // push queued bytes to the host
 

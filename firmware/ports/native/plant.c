@@ -112,7 +112,7 @@ static int read_params(const char *path, struct plant_params *pp, struct rig_par
     if (!f)
         return -1;
     while (fgets(buf, sizeof buf, f)) {
-        if (sscanf(buf, " %127[a-z_.0-9] = %63s", name, value) != 2 || buf[0] == '#')
+        if (sscanf(buf, " %127[a-z_.0-9] = %63s", name, value) != 2) // comments fail the scan
             continue;
         int bad = !strncmp(name, "plant.", 6) ? set_field(plant_fields, pp, name + 6, value)
                   : !strncmp(name, "rig.", 4) ? set_field(rig_fields, rp, name + 4, value)

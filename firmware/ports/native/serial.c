@@ -3,7 +3,7 @@
 // SPDX-License-Identifier: MIT
 #define _DEFAULT_SOURCE
 #include <errno.h>       // errno, EAGAIN
-#include <fcntl.h>       // open, fcntl, O_NONBLOCK
+#include <fcntl.h>       // fcntl, O_NONBLOCK
 #include <netinet/in.h>  // sockaddr_in
 #include <netinet/tcp.h> // TCP_NODELAY
 #include <string.h>      // memcpy, memmove
@@ -56,10 +56,9 @@ void native_serial_record(FILE *f)
     record = f;
 }
 
-int native_serial_replay(FILE *f)
+void native_serial_replay(FILE *f)
 {
     replay = f;
-    return 0;
 }
 
 static void accept_host(void)

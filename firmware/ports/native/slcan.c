@@ -2,9 +2,8 @@
 // Copyright (C) 2026 smactl authors
 // SPDX-License-Identifier: MIT
 #define _DEFAULT_SOURCE
-#include <fcntl.h>     // open, fcntl, O_NONBLOCK
-#include <stdio.h>     // printf, snprintf
-#include <string.h>    // memcpy
+#include <stdio.h>     // snprintf
+#include <string.h>    // strlen
 #include <unistd.h>    // read, write
 #include "hal/can.h"   // declarations
 #include "native.h"    // native_can_*
