@@ -48,5 +48,8 @@ def test_hardware_only_through_the_hal():
         code = path.read_text()
         assert "ports/" not in code and "sim/" not in code, path
         for inc in re.findall(r'#include [<"]([^>"]+)', code):
-            assert inc in {"stdint.h", "string.h"} or not inc.endswith(".h") or \
-                "/" not in inc or inc.startswith(("hal/", "generated/")), f"{path}: {inc}"
+            portable = (inc in {"stdint.h", "stddef.h", "string.h"}
+                        or inc.startswith(("hal/", "generated/"))
+                        or (path.parent / inc).exists() or (ROOT / "firmware" / "app" / inc).exists()
+                        or (ROOT / "firmware" / "core" / inc).exists())
+            assert portable, f"{path}: {inc}"

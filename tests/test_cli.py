@@ -6,6 +6,7 @@ SPDX-License-Identifier: MIT
 
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -34,7 +35,7 @@ def test_every_command_is_listed():
     out = run("-m", "smactl.cli", "--help").stdout
     for name in ("info", "params", "arm", "disarm", "stop", "clear-faults", "hold", "run",
                  "stream", "log", "plot", "live", "sim", "tune", "experiment"):
-        assert name in out
+        assert re.search(rf"^\s+{re.escape(name)}\s", out, re.MULTILINE), name
 
 
 @pytest.mark.parametrize(("exc", "code"), [
@@ -71,9 +72,13 @@ def test_params_export_import_round_trip(tmp_path):
         assert run("-m", "smactl.cli", "-d", s.uart, "params", "export", str(path)).returncode == 0
         values = json.loads(path.read_text())
         assert values["law"] == "pid" and values["mbar"] == pytest.approx(0.0008, abs=1e-9)
-        run("-m", "smactl.cli", "-d", s.uart, "params", "reset")
+        assert run("-m", "smactl.cli", "-d", s.uart, "params", "reset").returncode == 0
+        got = run("-m", "smactl.cli", "-d", s.uart, "params", "get", "law", "mbar").stdout
+        assert "law = tdesmc" in got  # the reset took effect
         r = run("-m", "smactl.cli", "-d", s.uart, "params", "import", str(path))
-        assert "law" in r.stdout and "mbar" in r.stdout
+        assert r.returncode == 0 and "law" in r.stdout and "mbar" in r.stdout
+        got = run("-m", "smactl.cli", "-d", s.uart, "params", "get", "law", "mbar").stdout
+        assert "law = pid" in got and "mbar = 0.0008 " in got  # and the import wrote them
         listing = run("-m", "smactl.cli", "-d", s.uart, "params", "list").stdout
         assert "pid" in listing and "[0, 1000]" in listing and "deg/s" in listing
 

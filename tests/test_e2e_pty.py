@@ -96,16 +96,18 @@ def test_link_loss_faults_the_device(uart):
 
 
 def test_vanished_device_and_busy_port(tmp_path):
-    s = Sitl("--realtime")
-    holder = s.client()  # exclusive: a second opener is refused
-    r = smactl(s.uart, "info")
-    assert r.returncode == 4 and "busy" in r.stderr
-    holder.close()
-    holder.port.close()
-    proc = subprocess.Popen([sys.executable, "-m", "smactl.cli", "-d", s.uart, "log",
-                             "--duration", "20", "--out", str(tmp_path / "v.csv")],
-                            stderr=subprocess.PIPE, text=True)
-    time.sleep(1.5)
-    s.stop()
+    with Sitl("--realtime") as s:
+        holder = s.client()  # exclusive: a second opener is refused
+        r = smactl(s.uart, "info")
+        assert r.returncode == 4 and "busy" in r.stderr
+        holder.close()
+        holder.port.close()
+        out = tmp_path / "v.csv"
+        proc = subprocess.Popen([sys.executable, "-m", "smactl.cli", "-d", s.uart, "log",
+                                 "--duration", "20", "--out", str(out)],
+                                stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 10  # until the log runs, so the device is open
+        while (not out.exists() or out.stat().st_size < 2000) and time.monotonic() < deadline:
+            time.sleep(0.05)
     assert proc.wait(timeout=10) == 5
     assert "vanished" in proc.stderr.read()

@@ -81,6 +81,7 @@ def test_c_decodes_python_frames_and_rejects_broken_ones():
     bad = [g[:-1] + bytes([g[-1] ^ 0x40 or 1]) for g in good]
     out = subprocess.run([str(VECTORS)], input="".join(f"dec {f.hex()}\n" for f in good + bad),
                          capture_output=True, text=True, check=True).stdout.splitlines()
+    assert len(out) == 40
     for f, line in zip(good, out[:20], strict=True):
         seq, msg, payload = p.decode_frame(f)
         assert line == f"ok {seq} {msg} {payload.hex()}"

@@ -23,7 +23,7 @@ def test_finds_the_minimum_inside_the_box():
     assert np.allclose(result.best, [1.0, 1.0], atol=0.05)
     assert result.best_cost < 1e-3
     positions = np.concatenate(seen)
-    assert positions.min(axis=0).tolist() >= [-2, -1] and positions.max(axis=0).tolist() <= [2, 3]
+    assert np.all(positions >= [-2, -1]) and np.all(positions <= [2, 3])
     assert all(a >= b for a, b in zip(result.history, result.history[1:]))
 
 

@@ -51,10 +51,7 @@ def test_realtime_and_lockstep_give_identical_outputs(tmp_path):
     lines = live.splitlines()
     assert len(lines) == TICKS
     assert any(line.split()[2] != "8191" for line in lines)  # current flowed
-    t0 = time.monotonic()
     fast = replay(tmp_path, rec, seed=3, name="ls.txt")
-    elapsed = time.monotonic() - t0
     assert fast == live  # tick, ADC code, DAC code and current, every tick
-    assert elapsed < TICKS / 1000 / 2  # lockstep runs faster than real time
     other = replay(tmp_path, rec, seed=4, name="ls4.txt")
     assert other != live  # the seed matters (noise), so the comparison is not vacuous

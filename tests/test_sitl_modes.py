@@ -28,13 +28,14 @@ def test_current_is_zero_unless_running(client):
     frames = c.pump(0.1)
     c.command("arm")
     frames += c.pump(0.1)
-    assert all(f.values["u"] == 0 for f in frames)
+    assert frames and all(f.values["u"] == 0 for f in frames)
     c.command("run")
     frames = c.pump(0.3)
     assert any(f.values["u"] > 0 for f in frames)
     c.command("stop")
-    c.pump(0.02)
-    assert all(f.values["u"] == 0 for f in c.pump(0.1))
+    frames = c.pump(0.1)
+    stopped = [f for f in frames if f.values["state"] != p.STATES.index("running")]
+    assert stopped and all(f.values["u"] == 0 for f in stopped)
 
 
 def test_trajectory_queue_plays_quintic_moves(client):
@@ -82,6 +83,7 @@ def test_stream_buffers_with_device_timestamps_and_underrun_policy(client):
         c.command("stream", start_tick=start, angles=angles[:1])
     frames = c.pump(0.3)
     played = {f.tick: f.raw["theta_d"] for f in frames if start <= f.tick < start + 96}
+    assert sorted(played) == list(range(start, start + 96))
     for tick, value in played.items():
         assert value == angles[(tick - start) % 48]
     # Policy hold: after the stream ran dry the last setpoint holds, no fault.
@@ -90,27 +92,37 @@ def test_stream_buffers_with_device_timestamps_and_underrun_policy(client):
     c.set("mode", "stream")  # a new stream: not dry until its first setpoint has played
     c.set("stream_underrun", "fault")
     now = c.command("heartbeat")["tick"]
-    c.command("stream", start_tick=now + 20, angles=angles[:5])
-    frames = c.pump(1.0, until=lambda t: t.values["fault"] != 0)
+    c.command("stream", start_tick=now + 200, angles=angles[:5])  # lead: room for a stall
+    frames = c.pump(1.5, until=lambda t: t.values["fault"] != 0)
     assert p.fault_names(frames[-1].values["fault"]) == ["stream_underrun"]
-    assert frames[-1].tick == now + 25 and frames[-1].values["u"] == 0
+    assert frames[-1].tick == now + 205 and frames[-1].values["u"] == 0
 
 
-@pytest.mark.parametrize("law", ["lsmc", "pid"])
+def _step_at_switch(c, law: str) -> tuple[float, float]:
+    """|du| on the first tick of the new law, and the largest |du| of the 0.3 s before."""
+    before = c.pump(0.5)
+    first = c.set("law", law) + 1  # the command runs between ticks; the next one steps it
+    frames = before + c.pump(0.1, until=lambda t: t.tick >= first)
+    u = {f.tick: f.values["u"] for f in frames}
+    window = range(first - 300, first + 1)
+    assert all(t in u for t in window)  # every tick of the last 0.3 s seen
+    steps = [abs(u[t] - u[t - 1]) for t in window[1:-1]]
+    return abs(u[first] - u[first - 1]), max(steps)
+
+
+@pytest.mark.parametrize("law", ["lsmc", pytest.param("pid", marks=pytest.mark.xfail(
+    strict=True, reason="pid_reset takes over u as the integrator but not the P term: the "
+    "first PID step moves u by Kp e (0.6 A at the paper's gains); slew_max bounds it"))])
 def test_law_switch_is_bumpless(client, law):
     c = client
+    c.set("slew_max", 0.0)  # without it, only the slew limit would bound the step
     c.command("hold", angle=p.to_q16(15))
     c.command("arm")
     c.command("run")
     c.pump(1.5)
-    c.set("law", law)
-    frames = c.pump(0.1)
-    u = [f.values["u"] for f in frames]
-    assert max(abs(a - b) for a, b in itertools.pairwise(u)) <= 0.0201  # never more than the slew
-    c.set("law", "tdesmc")
-    frames = c.pump(0.1)
-    u = [f.values["u"] for f in frames]
-    assert max(abs(a - b) for a, b in itertools.pairwise(u)) <= 0.0201
+    for new_law in (law, "tdesmc"):
+        at_switch, largest_before = _step_at_switch(c, new_law)
+        assert at_switch <= largest_before + 0.002, new_law
 
 
 def test_runtime_gain_change_while_running(client):

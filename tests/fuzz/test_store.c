@@ -56,9 +56,9 @@ static void torn_saves(int older)
         int is_good = !memcmp(&dev.params, &good, sizeof good);
         int is_next = !memcmp(&dev.params, &next, sizeof next);
         check(is_good || is_next, "neither the last good nor the new set", offset);
-        // Only a complete write may yield the new set (the CRC is the last bytes written).
-        if (is_next)
-            check(offset >= 12 + 6 * PARAM_COUNT + 4, "new set from a partial write", offset);
+        // Exactly the complete writes yield the new set (the CRC is the last bytes written).
+        check(is_next == (offset >= 12 + 6 * PARAM_COUNT + 4), "complete write <=> new set",
+              offset);
     }
 }
 
