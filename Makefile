@@ -45,6 +45,9 @@ include firmware/tools/arm.mk
 -include sim/sim.mk
 -include firmware/app/app.mk
 
+# `make` builds everything the host side runs: core, rig and SITL.
+all: $(SIM_TARGETS) $(APP_TARGETS)
+
 test: firmware $(SIM_TARGETS) $(APP_TARGETS)
 	$(VPY) -m pytest -q tests
 
