@@ -5,11 +5,14 @@ SPDX-License-Identifier: MIT
 
 The SITL runs in lockstep with the shipped rig served from here. The CLI process holds
 the UART, so its bytes pass through a relay here (Relay) and the plant is paced by what
-the CLI has not taken yet. The 1 kHz telemetry is then not lost and commands land within
-a pty's buffer of real time, while the 4-minute programme takes a fraction of that.
+the CLI has not taken yet (at most PTY_MAX bytes in its pty, QUEUE_MAX here). The 1 kHz
+telemetry is then not lost, and acks and commands land within ~150 records of real time
+however slowly a loaded machine runs the CLI, while the 4-minute programme takes a
+fraction of that.
 """
 
 import contextlib
+import fcntl
 import json
 import os
 import re
@@ -17,7 +20,9 @@ import select
 import socket
 import subprocess
 import sys
+import struct
 import tempfile
+import termios
 import threading
 import time
 import tty
@@ -31,6 +36,10 @@ from smactl.sitl import Sitl, serve_lockstep
 
 QUEUE_MAX = 2048      # bytes relayed but not yet taken by the CLI's pty: ~100 records
 QUEUE_WAIT_S = 0.01   # at most per tick: a CLI that stopped reading cannot stall the SITL
+PTY_MAX = 1024        # bytes left unread in the CLI's pty: a pty takes ~18 kB, which a
+                      # loaded CLI reads in seconds, and its acks would wait behind them
+POLL_S = 0.002        # between writes to the CLI's pty: the kernel moves what is written
+                      # to where FIONREAD counts it a little later
 
 
 class Relay:
@@ -50,14 +59,22 @@ class Relay:
         self.path = os.ttyname(self.slave)
         self.queue = bytearray()
         self.frames, self.on_telemetry = p.FrameReader(), on_telemetry
+        self.pending = struct.pack("i", 0)
+        self.next_write = 0.0
         self.closed = False
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()
 
+    def _room(self) -> int:
+        """Bytes the CLI's pty may take now: its unread input is kept below PTY_MAX."""
+        unread = struct.unpack("i", fcntl.ioctl(self.slave, termios.FIONREAD, self.pending))[0]
+        return PTY_MAX - unread
+
     def _run(self) -> None:
         while not self.closed:
-            r, w, _ = select.select([self.sitl, self.master],
-                                    [self.master] if self.queue else [], [], 0.05)
+            room = self._room() if self.queue and time.monotonic() >= self.next_write else 0
+            r, w, _ = select.select([self.sitl, self.master], [self.master] if room > 0 else [],
+                                    [], POLL_S if self.queue else 0.05)
             if self.sitl in r:
                 data = os.read(self.sitl, 1 << 12)
                 self.queue += data
@@ -71,7 +88,8 @@ class Relay:
                         data = data[os.write(self.sitl, data):]
             if w:
                 with contextlib.suppress(BlockingIOError):
-                    del self.queue[:os.write(self.master, self.queue)]
+                    del self.queue[:os.write(self.master, self.queue[:room])]
+                self.next_write = time.monotonic() + POLL_S
 
     def close(self) -> None:
         self.closed = True

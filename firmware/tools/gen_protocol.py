@@ -305,7 +305,8 @@ def gen_protocol_md(s, h):
          ("- Host to device (`msg` = command id, 1..127) is reliable: every command is answered "
          "by an `ack` with the same `seq`. The host sends one command at a time, retransmits the "
          "same bytes (same `seq`) when no ack arrives within its timeout (25 ms doubling to "
-         "500 ms), and uses the next `seq` (mod 256) for the next command."),
+         "1 s, 10 retransmissions: it reports the link lost after 6.6 s, longer than the "
+         "stalls of a loaded host), and uses the next `seq` (mod 256) for the next command."),
          ("- The device remembers the last `seq` it executed and its ack. A frame with that "
          "`seq` again is not executed: the stored ack is sent again (counted as `rx_dup`). So a "
          "retried non-idempotent command (e.g. `traj_append`) runs once."),

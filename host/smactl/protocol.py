@@ -305,9 +305,13 @@ def check_identity(info: dict, dictionary: bytes) -> dict:
 # Reliable client over any byte transport with read(n)/write(b) (pyserial works).
 
 class Client:
-    """One command in flight; acks matched by seq; retransmit with doubling timeout."""
+    """One command in flight; acks matched by seq; retransmit with doubling timeout.
 
-    def __init__(self, port, timeout: float = 0.025, max_timeout: float = 0.5, retries: int = 8):
+    The defaults give up after 6.6 s: a loaded Linux host was measured to stall a pty
+    write or an ack for up to 1.9 s, so a shorter window reports a live device as lost.
+    The device's own link watchdog (link_timeout_ms) is what protects the wire."""
+
+    def __init__(self, port, timeout: float = 0.025, max_timeout: float = 1.0, retries: int = 10):
         self.port = port
         self.timeout, self.max_timeout, self.retries = timeout, max_timeout, retries
         self.seq = 0
