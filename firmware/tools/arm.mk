@@ -51,7 +51,7 @@ $(ARM_DIR)/core/%.o: firmware/core/%.c $(CORE_HDR) | arm-toolchain
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(ARM_CFLAGS) -c $< -o $@
 
-$(ARM_DIR)/tests/%.o: $(ARM_TEST_DIR)/%.c $(wildcard $(ARM_TEST_DIR)/*.h) $(CORE_HDR) | arm-toolchain
+$(ARM_DIR)/tests/%.o: $(ARM_TEST_DIR)/%.c $(wildcard $(ARM_TEST_DIR)/*.h) tests/c/xorshift32.h $(CORE_HDR) | arm-toolchain
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(ARM_CFLAGS) -Ifirmware/core -c $< -o $@
 
@@ -77,7 +77,7 @@ $(ARM_GOLDEN_ELF): $(ARM_DIR)/tests/golden.o $(ARM_DIR)/tests/golden_target.o $(
 $(ARM_BENCH_ELF): $(ARM_DIR)/tests/bench.o $(ARM_RUNTIME_OBJ) $(ARM_LIB) $(ARM_LDSCRIPT)
 	$(ARM_CC) $(ARM_LDFLAGS) $(filter %.o %.a,$^) -o $@
 
-$(GOLDEN_HOST): $(ARM_TEST_DIR)/golden.c $(ARM_TEST_DIR)/golden_host.c $(ARM_TEST_DIR)/golden.h $(CORE_SRC) $(CORE_HDR)
+$(GOLDEN_HOST): $(ARM_TEST_DIR)/golden.c $(ARM_TEST_DIR)/golden_host.c $(ARM_TEST_DIR)/golden.h tests/c/xorshift32.h $(CORE_SRC) $(CORE_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(GOLDEN_HOST_CFLAGS) -Ifirmware/core $(filter %.c,$^) -o $@
 

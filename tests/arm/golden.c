@@ -6,6 +6,7 @@
 #include "law_configs.h"  // TDESMC_PAPER, TDESMC_FILTERED, LSMC_FIG2, PID_PSO
 #include "lut.h"          // tanh_q16, sech2_q16
 #include "traj.h"         // traj_move_quintic, traj_eval, traj_seq_*
+#include "../c/xorshift32.h" // xorshift32_next: the same inputs on the host and the target
 
 // Outputs are buffered so that the target makes few semihosting calls.
 enum { OUT_WORDS = 1024 };
@@ -28,15 +29,11 @@ static void emit(int32_t value)
         out_flush();
 }
 
-// xorshift32: the same sequence on every platform.
 static uint32_t rng_state = 0x2545f491u;
 
 static uint32_t rng_u32(void)
 {
-    rng_state ^= rng_state << 13;
-    rng_state ^= rng_state >> 17;
-    rng_state ^= rng_state << 5;
-    return rng_state;
+    return xorshift32_next(&rng_state);
 }
 
 static int32_t rng_i32(void)

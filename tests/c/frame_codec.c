@@ -7,16 +7,9 @@
 #include <string.h> // memcmp
 #include "cobs.h"  // cobs_encode, cobs_decode
 #include "crc.h"   // crc16_ccitt
+#include "xorshift32.h" // xorshift32_next
 
 static uint32_t rng = 2463534242u;
-
-static uint32_t next(void)
-{
-    rng ^= rng << 13;
-    rng ^= rng >> 17;
-    rng ^= rng << 5;
-    return rng;
-}
 
 static void hex(const uint8_t *p, unsigned n)
 {
@@ -30,9 +23,9 @@ int main(void)
     for (unsigned n = 0; n <= 600; n += n < 300 ? 1u : 37u) {
         for (unsigned offset = 0; offset < 4u; offset++) {
             uint8_t *in = buf + offset;
-            unsigned zeros = next() % 3u; // none, about half, or all but a few
+            unsigned zeros = xorshift32_next(&rng) % 3u; // none, about half, or all but a few
             for (unsigned i = 0; i < n; i++) {
-                uint32_t r = next();
+                uint32_t r = xorshift32_next(&rng);
                 int zero = zeros == 1u ? (r & 1u) != 0u : zeros == 2u ? r % 16u != 0u : 0;
                 in[i] = zero ? 0u : (uint8_t)(r >> 8 | 1u);
             }
