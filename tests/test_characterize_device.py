@@ -14,6 +14,7 @@ harmless against second-long dynamics, so no test claims it).
 
 import _thread
 import json
+import signal
 import threading
 
 import numpy as np
@@ -131,7 +132,11 @@ def test_fitted_plant_reproduces_the_mid_speed_pid_run(fitted):
 def test_ctrl_c_leaves_zero_current_and_a_closed_log(tmp_path, stop):
     """interrupt: KeyboardInterrupt in the library; cancel: what the CLI's deferred stop
     signal does (commands.run_deferred cancels the device; drop the check in play() and
-    the programme runs to its end)."""
+    the programme runs to its end).
+    SIGINT gets Python's default handler first: a suite started in the background of a
+    non-interactive shell inherits SIGINT ignored, and interrupt_main() then does nothing
+    (conftest puts the handler back)."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     out = tmp_path / "char"
     with paced_device(RigParams.from_file(), link_timeout_ms=0) as dev:
         def interrupt(t):
