@@ -27,12 +27,15 @@ from smactl.sitl import Sitl
 
 
 @contextlib.contextmanager
-def cpu_load(workers: int):
+def cpu_load(workers: int, niceness: int = 19, own_session: bool = False):
+    """`stress --cpu workers` alongside. In a session of its own it is, with the kernel's
+    autogroups, a group as heavy as this whole process's session, whatever its nice."""
     if not workers:
         yield
         return
-    proc = subprocess.Popen(["nice", "-n", "19", "stress", "--cpu", str(workers)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(["nice", "-n", str(niceness), "stress", "--cpu", str(workers)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=own_session)
     try:
         time.sleep(1.0)  # let the workers start
         yield
