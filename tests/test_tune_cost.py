@@ -46,3 +46,27 @@ def test_load_case_adds_the_load_on_mid():
     load = tune.run_case("tdesmc", g, "load")
     plain = closed_loop.run("tdesmc", g, "mid", load_change_tick=0)
     assert load["rms"] == plain["rms"] and load["rms"] != mid["rms"]
+
+
+def test_load_rise_beyond_its_target_is_a_hard_constraint():
+    """Within LOAD_RISE_MAX the penalty is 0; beyond it a step of LOAD_RISE_PENALTY plus the
+    excess in units of LOAD_RISE_MAX, so a tuning that trades the rise for tracking loses to
+    any within the target. Mutation checks: dropping the penalty from tdesmc_cost fails the
+    last assertion; dropping the step fails the second."""
+    assert tune.load_rise_penalty(tune.LOAD_RISE_MAX) == 0.0
+    just_over = tune.load_rise_penalty(tune.LOAD_RISE_MAX + 1e-6)
+    assert just_over == pytest.approx(tune.LOAD_RISE_PENALTY, abs=1e-4) and just_over >= 1.0
+    assert tune.load_rise_penalty(2 * tune.LOAD_RISE_MAX) == pytest.approx(
+        tune.LOAD_RISE_PENALTY + 1.0)
+    # A plant on which the default's load case rises far beyond the target (the +118 % load
+    # on a 2.2x nominal load): the penalty is in the cost on top of the worst ratio.
+    from smactl.plant import load_variant, variant_files
+    params = load_variant(variant_files()["load_2p2x"])[0]
+    g = closed_loop.DEFAULT_TDESMC
+    own = tune.case_rms("tdesmc", g, params=params)
+    rise = own["load"] / own["mid"] - 1.0
+    assert rise > tune.LOAD_RISE_MAX
+    cost = tune.tdesmc_cost(_default_x(), g, params, {c: 100 * v for c, v in own.items()})
+    hold_pp = max(tune.hold_pp_deg("tdesmc", g, a, params) for a in tune.HOLD_ANGLES)
+    worst = max(0.01, 0.5 * own["load"] / (1.3 * own["mid"]))
+    assert cost == pytest.approx(worst + tune.load_rise_penalty(rise) + hold_pp / 0.1, abs=1e-9)

@@ -131,8 +131,13 @@ COST_CASES = (*PID_TRAJECTORIES, "load")
 # The load target (the RMS with the added load at most LOAD_RISE_MAX above mid's) enters the
 # worst ratio in the same scale as the tracking target (TRACKING_TARGET_RATIO of the PID's):
 # TRACKING_TARGET_RATIO * load / ((1 + LOAD_RISE_MAX) * mid), at the target when the rise is.
+# Beyond the target the rise is a hard constraint: LOAD_RISE_PENALTY, plus the excess over
+# LOAD_RISE_MAX in units of LOAD_RISE_MAX, so that any tuning within the target beats one
+# that trades the rise for tracking (the worst ratio alone let hysteresis_15K and load_2p2x
+# rise 35 % and 48 %, docs/control.md).
 TRACKING_TARGET_RATIO = 0.5
 LOAD_RISE_MAX = 0.3
+LOAD_RISE_PENALTY = 1.0
 # A hold peak-to-peak of HOLD_TARGET_DEG (the issue's target) costs as much as doubling
 # every ratio; input noise above the m-bar rule's threshold costs 50 per A.
 HOLD_TARGET_DEG = 0.1
@@ -187,15 +192,23 @@ def hold_band_for(params: RigParams, seed: int = 1, seconds: float = 2.0) -> flo
     return max(HOLD_BAND_MIN, HOLD_BAND_SIGMAS * float(np.std(settled)))
 
 
+def load_rise_penalty(rise: float) -> float:
+    """The load target as a hard constraint: 0 within LOAD_RISE_MAX, beyond it
+    LOAD_RISE_PENALTY plus the excess in units of LOAD_RISE_MAX."""
+    if rise <= LOAD_RISE_MAX:
+        return 0.0
+    return LOAD_RISE_PENALTY + (rise - LOAD_RISE_MAX) / LOAD_RISE_MAX
+
+
 def tdesmc_cost(x: np.ndarray, fixed: Mapping[str, float], params: RigParams | None,
                 reference: Mapping[str, float]) -> float:
     """The worst over COST_CASES of the RMS error over reference[case] (the PSO-PID's RMS on
-    the same plant) and of the load rise in the same scale (LOAD_RISE_MAX above), plus the
-    worst peak-to-peak of the hold test (hold_pp_deg at each of HOLD_ANGLES) over
+    the same plant) and of the load rise in the same scale (LOAD_RISE_MAX above), plus
+    load_rise_penalty, plus the worst peak-to-peak of the hold test (hold_pp_deg at each of HOLD_ANGLES) over
     HOLD_TARGET_DEG, plus NOISE_PENALTY_PER_A per A of input noise on mid above the m-bar
     rule's threshold."""
     g = tdesmc_gains_of(x, fixed)
-    ratios, noise = [], 0.0
+    ratios, noise, rise_penalty = [], 0.0, 0.0
     for seed in TDESMC_SEEDS:
         rms = {}
         for case in COST_CASES:
@@ -205,8 +218,9 @@ def tdesmc_cost(x: np.ndarray, fixed: Mapping[str, float], params: RigParams | N
             if case == "mid":
                 noise = max(noise, input_noise(r["u"]))
         ratios.append(TRACKING_TARGET_RATIO * rms["load"] / ((1.0 + LOAD_RISE_MAX) * rms["mid"]))
+        rise_penalty = max(rise_penalty, load_rise_penalty(rms["load"] / rms["mid"] - 1.0))
     hold_pp = max(hold_pp_deg("tdesmc", g, angle, params) for angle in HOLD_ANGLES)
-    return (max(ratios) + hold_pp / HOLD_TARGET_DEG
+    return (max(ratios) + rise_penalty + hold_pp / HOLD_TARGET_DEG
             + NOISE_PENALTY_PER_A * max(noise - NOISE_THRESHOLD_A, 0.0))
 
 
