@@ -17,7 +17,7 @@ void control_build(struct control *c)
     struct tdesmc_config t = {
         .est = est, .tde = tde, .lambda1 = v[P_LAMBDA1], .lambda2 = v[P_LAMBDA2], .k = v[P_K],
         .hold_band = v[P_HOLD_BAND], .ff_current = v[P_FF_CURRENT], .ff_velocity = v[P_FF_VELOCITY],
-        .ff_lead = v[P_FF_LEAD],
+        .ff_lead = v[P_FF_LEAD], .ivf_gain = v[P_IVF_GAIN],
     };
     struct lsmc_config l = { .est = est, .tde = tde, .lambda1 = v[P_LSMC_LAMBDA],
                              .lambda2 = v[P_LAMBDA2] };

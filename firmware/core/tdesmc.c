@@ -30,6 +30,7 @@ void tdesmc_init(struct tdesmc *c, const struct tdesmc_config *cfg)
     int64_t ff_velocity = clamp_i32(cfg->ff_velocity, FF_VELOCITY_MIN, GAIN_RATE_MAX);
     c->ff_gain = (q16_t)(((int64_t)c->ff_current * 65536) / ff_velocity);
     c->ff_lead = gain_clamp(cfg->ff_lead, FF_LEAD_MAX);
+    c->ivf_gain = gain_clamp(cfg->ivf_gain, GAIN_RATE_MAX);
     tdesmc_reset(c, 0, 0);
 }
 
@@ -39,7 +40,33 @@ void tdesmc_reset(struct tdesmc *c, q16_t angle, q16_t u)
     tde_reset(&c->tde, u);
     c->holding = 0;
     c->lead_accel = 0;
+    c->ivf_error = 0;
+    c->ivf_velocity = 0;
     c->sig = (struct ctrl_signals){ .angle_filtered = angle, .eta_hat = u, .u = u };
+}
+
+// Ideal velocity feedback (Jin, Kang & Chang, IEEE TIE 2008): z, the integral of v less
+// the measured velocity, is the velocity the TDE's error has cost; v gets gain * z. v is
+// integrated only while the last output was within its limits (the anti-windup), the
+// velocity always, so that a fall and its stop cancel in z; a held or frozen (reversing)
+// step, which does not use v, restarts z from 0. Out of line: the paper's form, without it,
+// keeps its registers. Scaling: v Q24.8 [deg/s^2], z and velocity Q16.16 [deg/s];
+// gain <= 2^26 times z < 2^31 fits int64.
+static __attribute__((noinline)) q8_t ivf_step(struct tdesmc *c, q8_t v, q16_t velocity,
+                                               uint8_t reversing)
+{
+    q16_t last = c->tde.u_applied;
+    q16_t dv = sub_sat(velocity, c->ivf_velocity);
+    c->ivf_velocity = velocity;
+    if (c->holding | reversing) {
+        c->ivf_error = 0;
+        return v;
+    }
+    // v * 1 ms in Q16.16 deg/s: v * 0.256 = v * 274877907 / 2^30.
+    q16_t v_dt = (last > 0 && last < c->tde.limit.u_max)
+                 ? sat_i32(rshift_round_i64((int64_t)v * 274877907, 30u)) : 0;
+    c->ivf_error = sub_sat(add_sat(c->ivf_error, v_dt), dv);
+    return sat_i32((int64_t)v + rshift_round_i64((int64_t)c->ivf_gain * c->ivf_error, 24u));
 }
 
 q16_t tdesmc_step(struct tdesmc *c, const struct traj_point *ref, q16_t angle)
@@ -79,6 +106,8 @@ q16_t tdesmc_step(struct tdesmc *c, const struct traj_point *ref, q16_t angle)
     // the wire starts crossing the hysteresis gap early while the output is held by the
     // gap; the update would otherwise restore the current it takes away (lead 0: never).
     uint8_t reversing = (uint8_t)((velocity ^ ref->velocity) < 0);
+    if (c->ivf_gain != 0)
+        v = ivf_step(c, v, m.velocity, reversing);
     q16_t u = c->holding ? tde_hold(&c->tde, ff)
               : reversing ? tde_freeze(&c->tde, ff)
               : tde_step(&c->tde, v, m.accel, ff);

@@ -21,6 +21,8 @@ struct tdesmc_config {
     q16_t ff_velocity; // |theta_d-dot| [deg/s] at which the feed-forward is full, 0.01..1000
     q16_t ff_lead;     // [s] the feed-forward acts on theta_d-dot + this * theta_d-ddot, and the
                        // TDE update is frozen while that and theta_d-dot differ in sign, 0..10
+    q16_t ivf_gain;    // ideal velocity feedback [1/s]: v gets this * (ideal - measured velocity),
+                       // the ideal velocity the integral of v, 0..1000
 };
 
 struct tdesmc {
@@ -36,6 +38,9 @@ struct tdesmc {
     q16_t ff_gain;         // ff_current / ff_velocity [A s/deg]
     q16_t ff_lead;         // [s]
     q8_t lead_accel;       // the reference acceleration, low-passed for the lead [deg/s^2]
+    q16_t ivf_gain;        // [1/s]
+    q16_t ivf_error;       // ideal less measured velocity [deg/s]
+    q16_t ivf_velocity;    // the measured velocity of the last step [deg/s]
     uint8_t holding;       // 1 while hold-and-track keeps the output
     struct ctrl_signals sig;
 };

@@ -42,7 +42,7 @@ PLAIN_PAPER_TDESMC = {"lambda1": 8.0, "lambda2": 8.0, "k": 1.0, "mbar": 0.001,
 # gain (docs/control.md), so the defaults are the tuner's output, not a rounding of it.
 DEFAULT_TDESMC = {**PAPER_TDESMC, "lambda1": 21.61254, "lambda2": 0.44650299,
                   "k": 2.0586721, "mbar": 0.00088560887, "ff_current": 0.47472122,
-                  "ff_velocity": 0.3, "ff_lead": 0.06, "hold_band": 0.04}
+                  "ff_velocity": 0.3, "ff_lead": 0.06, "hold_band": 0.04, "ivf_gain": 0.0}
 DEFAULT_GAINS = {"pid": PAPER_PID, "tdesmc": PAPER_TDESMC,
                  "lsmc": {**PAPER_TDESMC, "lambda1": 10.0}}
 

@@ -61,6 +61,7 @@ class TdesmcGains:
     ff_current: float = 0.0   # [A]
     ff_velocity: float = 1.0  # [deg/s]
     ff_lead: float = 0.0      # [s]
+    ivf_gain: float = 0.0     # [1/s]
 
 
 @dataclass
@@ -108,6 +109,7 @@ def fill_config(cfg, gains: Gains) -> None:
         cfg.ff_current = to_q16(gains.ff_current)
         cfg.ff_velocity = to_q16(gains.ff_velocity)
         cfg.ff_lead = to_q16(gains.ff_lead)
+        cfg.ivf_gain = to_q16(gains.ivf_gain)
 
 
 def from_mapping(law: str, g: Mapping[str, float | None], prefilter_hz: float,
@@ -120,6 +122,7 @@ def from_mapping(law: str, g: Mapping[str, float | None], prefilter_hz: float,
     if law == "pid":
         return PidGains(g["kp"], g["ki"], g["kd"], g.get("deriv_cutoff") or 0.0, meas, limit)
     cls = TdesmcGains if law == "tdesmc" else LsmcGains
-    extensions = {k: g[k] for k in ("hold_band", "ff_current", "ff_velocity", "ff_lead") if k in g}
+    extensions = {k: g[k] for k in ("hold_band", "ff_current", "ff_velocity", "ff_lead", "ivf_gain")
+                  if k in g}
     return cls(g["lambda1"], g["lambda2"], g.get("k", 1.0), g["mbar"],
                g.get("eta_cutoff") or 0.0, meas, limit, **extensions)

@@ -43,7 +43,7 @@ struct ctrl_signals {
 
 struct tdesmc_config {
     struct estimator_config est; struct tde_config tde; q16_t lambda1; q16_t lambda2; q16_t k;
-    q16_t hold_band; q16_t ff_current; q16_t ff_velocity; q16_t ff_lead;
+    q16_t hold_band; q16_t ff_current; q16_t ff_velocity; q16_t ff_lead; q16_t ivf_gain;
 };
 struct tdesmc { struct ctrl_signals sig; ...; };
 void tdesmc_init(struct tdesmc *c, const struct tdesmc_config *cfg);

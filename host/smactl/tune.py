@@ -111,11 +111,14 @@ class _MbarRun:
 # The TDE-HTSMC's own tuning rule (docs/control.md): the PID's PSO, over the law's gains
 # with the measurement chain of docs/measurement-chain.md fixed, on the RMS errors of the
 # three trajectories and the load case as ratios to the PSO-PID's, with a hold test and the
-# m-bar rule as a constraint (input noise on mid at most NOISE_THRESHOLD_A). Dimensions: name, lower, upper, searched on a log scale.
+# m-bar rule as a constraint (input noise on mid at most NOISE_THRESHOLD_A). Dimensions: name,
+# lower, upper, searched on a log scale; ivf_gain (the ideal velocity feedback, 0 in the
+# shipped default) for plants whose load step drives the TDE to the current limit.
 TDESMC_DIMENSIONS = (
     ("lambda1", 1.0, 1000.0, True), ("lambda2", 0.01, 20.0, True), ("k", 0.1, 20.0, True),
     ("mbar", 1e-5, 1.95e-3, True), ("ff_current", 0.0, 0.5, False),
     ("ff_velocity", 0.3, 100.0, True), ("ff_lead", 0.0, 1.0, False),
+    ("ivf_gain", 0.0, 10.0, False),
 )
 TDESMC_SEEDS = (1,)
 # The hold test, the same in the cost and in the robustness experiment: HOLD_S at each of

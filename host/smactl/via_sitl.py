@@ -69,7 +69,7 @@ def firmware_params(law: str, gains: Mapping[str, float], params: RigParams) -> 
                lambda2=g.lambda2)
     if law == "tdesmc":
         out.update(lambda1=g.lambda1, k=g.k, hold_band=g.hold_band, ff_current=g.ff_current,
-                   ff_velocity=g.ff_velocity, ff_lead=g.ff_lead)
+                   ff_velocity=g.ff_velocity, ff_lead=g.ff_lead, ivf_gain=g.ivf_gain)
     else:
         out["lsmc_lambda"] = g.lambda1
     return out

@@ -13,7 +13,7 @@
 
 static const uint32_t FIRMWARE_VERSION = 256u; // 0.1.0
 static const uint16_t PROTOCOL_VERSION = 1u;
-static const uint32_t SCHEMA_HASH = 0xa7fa86e0u;
+static const uint32_t SCHEMA_HASH = 0x3a9f6d36u;
 enum { FRAME_MAX = 250, DICT_CHUNK = 192, STREAM_MAX = 48, STREAM_BUFFER = 256, TRAJ_QUEUE = 8 };
 
 enum dev_state {
@@ -156,6 +156,7 @@ enum param_index {
     P_FF_CURRENT, // id 81
     P_FF_VELOCITY, // id 82
     P_FF_LEAD, // id 83
+    P_IVF_GAIN, // id 84
     PARAM_COUNT
 };
 
@@ -200,8 +201,8 @@ extern const struct param_def param_table[PARAM_COUNT];
 // Index of the parameter with this id, or -1.
 int param_find(uint16_t id);
 
-extern const uint8_t dictionary[17585];
-enum { DICTIONARY_LEN = 17585 };
+extern const uint8_t dictionary[17862];
+enum { DICTIONARY_LEN = 17862 };
 
 // Reply under construction: the reply_* encoders fill buf and set len.
 struct reply {
