@@ -31,6 +31,7 @@ void tdesmc_init(struct tdesmc *c, const struct tdesmc_config *cfg)
     c->ff_gain = (q16_t)(((int64_t)c->ff_current * 65536) / ff_velocity);
     c->ff_lead = gain_clamp(cfg->ff_lead, FF_LEAD_MAX);
     c->ivf_gain = gain_clamp(cfg->ivf_gain, GAIN_RATE_MAX);
+    c->extended = (uint8_t)((c->ff_lead != 0) || (c->ivf_gain != 0));
     tdesmc_reset(c, 0, 0);
 }
 
@@ -48,9 +49,10 @@ void tdesmc_reset(struct tdesmc *c, q16_t angle, q16_t u)
 // Ideal velocity feedback (Jin, Kang & Chang, IEEE TIE 2008): z, the integral of v less
 // the measured velocity, is the velocity the TDE's error has cost; v gets gain * z. v is
 // integrated only while the last output was within its limits (the anti-windup), the
-// velocity always, so that a fall and its stop cancel in z; a held or frozen (reversing)
-// step, which does not use v, restarts z from 0. Out of line: the paper's form, without it,
-// keeps its registers. Scaling: v Q24.8 [deg/s^2], z and velocity Q16.16 [deg/s];
+// velocity always, so that a fall and its stop cancel in z. z restarts from 0 in a
+// reversal window and in a hold (holding is the last step's: a held step does not use v,
+// and the first free step after a hold runs without the term). Out of line, and behind
+// the lead's test: the paper's form keeps its registers and pays no instruction for it. Scaling: v Q24.8 [deg/s^2], z and velocity Q16.16 [deg/s];
 // gain <= 2^26 times z < 2^31 fits int64.
 static __attribute__((noinline)) q8_t ivf_step(struct tdesmc *c, q8_t v, q16_t velocity,
                                                uint8_t reversing)
@@ -89,10 +91,15 @@ q16_t tdesmc_step(struct tdesmc *c, const struct traj_point *ref, q16_t angle)
     // saturated velocity < 2^31 fit the Q.32 product. Without a lead (the paper's form)
     // none of it runs.
     q16_t velocity = ref->velocity;
-    if (c->ff_lead != 0) {
-        c->lead_accel = lpf1_step(c->lead_accel, ref->accel, FF_LEAD_ALPHA);
-        velocity = add_sat(velocity,
-                           sat_i32(rshift_round_i64((int64_t)c->ff_lead * c->lead_accel, 8u)));
+    // One test for the two extensions that run per step (neither in the paper's form).
+    if (c->extended) {
+        if (c->ff_lead != 0) {
+            c->lead_accel = lpf1_step(c->lead_accel, ref->accel, FF_LEAD_ALPHA);
+            velocity = add_sat(velocity, sat_i32(rshift_round_i64(
+                                             (int64_t)c->ff_lead * c->lead_accel, 8u)));
+        }
+        if (c->ivf_gain != 0)
+            v = ivf_step(c, v, m.velocity, (uint8_t)((velocity ^ ref->velocity) < 0));
     }
     q16_t ff = clamp_i32(mul_shift_sat(c->ff_gain, velocity, 16u), -c->ff_current,
                          c->ff_current);
@@ -106,8 +113,6 @@ q16_t tdesmc_step(struct tdesmc *c, const struct traj_point *ref, q16_t angle)
     // the wire starts crossing the hysteresis gap early while the output is held by the
     // gap; the update would otherwise restore the current it takes away (lead 0: never).
     uint8_t reversing = (uint8_t)((velocity ^ ref->velocity) < 0);
-    if (c->ivf_gain != 0)
-        v = ivf_step(c, v, m.velocity, reversing);
     q16_t u = c->holding ? tde_hold(&c->tde, ff)
               : reversing ? tde_freeze(&c->tde, ff)
               : tde_step(&c->tde, v, m.accel, ff);
