@@ -101,8 +101,8 @@ def test_ideal_velocity_feedback_integrates_the_desired_acceleration():
     """The angle stuck 0.2 deg low while the reference moves at 1 deg/s: the TDE alone raises
     the current by mbar * v every n ticks; the ideal velocity feedback adds gain * z, z the
     integral of v (the measured velocity is 0), so its extra current grows with time.
-    Mutation checks: dropping the integration of v (z from the velocity alone) fails the
-    first assert; gain 0 running the feedback anyway fails the last."""
+    Mutation check: dropping the integration of v (z from the velocity alone) fails the
+    first assert. Gain 0 is the law without the feedback, step for step."""
     plain, ivf = law(), law(ivf_gain=2.0)
     a = [step(plain, HOLD - 0.2, ref_velocity=1.0) for _ in range(300)]
     b = [step(ivf, HOLD - 0.2, ref_velocity=1.0) for _ in range(300)]
@@ -113,25 +113,29 @@ def test_ideal_velocity_feedback_integrates_the_desired_acceleration():
 
 
 def test_ideal_velocity_feedback_does_not_wind_up_at_the_current_limit():
-    """Half a second at the 2 A limit with the angle 0.5 deg low, then 0.5 deg high: the
-    integral of v stops at the limit, so the current leaves it within 20 ticks as the
-    law without the feedback does. Mutation check: integrating v at the limit too keeps
-    the output at 2 A (z grows by about 20 deg/s in that half second)."""
+    """Half a second at the 2 A limit with the angle 0.5 deg low and the reference rising at
+    1 deg/s, then the reference falling at 5 deg/s (the angle still stuck): v turns negative
+    and the current leaves the limit, with the feedback about as fast as without it (1.66 A
+    and 1.70 A after 200 ticks), because v is not integrated at the limit. Mutation check: integrating v there too (z
+    about 20 deg/s after the half second, gain * z = 100 deg/s^2) keeps the output at 2 A."""
     def run(ivf: float) -> list[float]:
         g = TdesmcGains(mbar=6e-4, eta_hz=20.0, meas=Measurement(1, 5.0, 8), ivf_gain=ivf)
         c = Law(g)
         c.reset(HOLD, 1.9)
         at_limit = [step(c, HOLD - 0.5, 1.0) for _ in range(500)]
         assert at_limit[-1] == pytest.approx(2.0, abs=1e-4)
-        return [step(c, HOLD + 0.5, 1.0) for _ in range(20)]
-    assert run(0.0)[-1] < 1.5 and run(5.0)[-1] < 1.5
+        return [step(c, HOLD - 0.5, -5.0) for _ in range(200)]
+    plain, ivf = run(0.0), run(5.0)
+    assert plain[-1] < 1.8 and ivf[-1] < 1.8 and abs(ivf[-1] - plain[-1]) < 0.1
 
 
 def test_ideal_velocity_feedback_restarts_in_a_hold():
-    """Held inside the band, z restarts from 0: the first free step after the hold moves
-    the output by mbar * v as without the feedback (no filter on eta-hat, the angle still
-    for longer than 2n, so the estimate is the held output; z grows first, 0.2 deg low). Mutation check: keeping z
-    through the hold adds mbar * gain * z, about 0.017 A here."""
+    """Held inside the band, z restarts from 0: the free steps after the hold move the
+    output by mbar * v as without the feedback (no filter on eta-hat, the angle still for
+    longer than 2n, so the estimate is the held output; z grows first, 0.2 deg low). The
+    first free step runs without the term (the hold flag is the last step's), so the
+    second is compared. Mutation check: keeping z through the hold adds mbar * gain * z,
+    about 0.017 A here."""
     def run(ivf: float) -> float:
         g = TdesmcGains(mbar=6e-4, meas=Measurement(1, 5.0, 8), hold_band=0.05, ivf_gain=ivf)
         c = Law(g)
@@ -141,5 +145,5 @@ def test_ideal_velocity_feedback_restarts_in_a_hold():
         # The 5 Hz prefilter takes the angle into the band; then the output is held.
         held = [step(c, HOLD - 0.01) for _ in range(1000)][-50:]
         assert held[-1] == held[0]
-        return step(c, HOLD - 0.01, ref_velocity=1.0) - held[-1]
+        return [step(c, HOLD - 0.01, ref_velocity=1.0) for _ in range(2)][1] - held[-1]
     assert run(5.0) == pytest.approx(run(0.0), abs=2e-3)
