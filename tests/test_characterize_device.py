@@ -85,7 +85,28 @@ def test_summary_numbers_match_the_perturbed_plant(record):
     # by the programme instead of by the applied current, the late commands of the
     # lockstep run put it 11 % low.
     tau = characterize.thermal_time_constant(p.plant)
+    print(f"cooling tau {s['cooling_time_constant_s']:.4f} s, true {tau:.4f} s "
+          f"({s['cooling_time_constant_s'] / tau - 1:+.2%})")
     assert s["cooling_time_constant_s"] == pytest.approx(tau, rel=0.05)
+
+
+def test_cooling_time_constant_is_well_conditioned(record):
+    """10 ms more crossing time in the second decay moves tau by under 3 % (2.4 % with
+    its hold half way from the cooling branch's start to top; 6 % with the earlier two
+    steps from cold at 1.9 and 1.82 A, which flaked 1 in 5 under load)."""
+    out, s, _ = record
+    summary, u, theta = characterize.load_characterization(out)
+    theta = characterize._smooth(theta)
+    segments = summary["segments"]
+    args = (segments, s["rest_angle_deg"], s["stroke_deg"])
+    tau = characterize.cooling_time_constant(u, theta, *args)
+    assert tau == pytest.approx(s["cooling_time_constant_s"], rel=1e-9)
+    off = next(slice(a, b) for n, a, b in segments if n == "step_2_off")
+    late = theta.copy()
+    late[off.start + 10:off.stop] = theta[off.start:off.stop - 10]
+    moved = characterize.cooling_time_constant(u, late, *args) / tau - 1
+    print(f"tau {tau:.4f} s; the second decay 10 ms later: {moved:+.2%}")
+    assert 0 < -moved < 0.03
 
 
 def test_fit_recovers_each_identified_parameter_within_10_percent(fitted):

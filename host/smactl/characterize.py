@@ -225,13 +225,22 @@ def second_programme(prog: Programme, top: float, branches: dict) -> None:
     prog.ramp("minor_loops", [min(max(i, 0.0), top) for i in loops], LOOP_A_PER_S)
     prog.ramp("leave", [0.0], FAST_A_PER_S)
     prog.hold("settle", 0.0, DECAY_S)
-    # Both steps must reach the hot end for the two-decay time constant, and the further
-    # apart their currents the better it is resolved: the second lies half way from the
-    # major loop's 95 % current to top.
-    end = branches["heating_end_a"]
-    for k, current in enumerate((top, min(top, end + 0.5 * (top - end))), 1):
-        prog.hold(f"step_{k}_on", current, HOLD_S)
+    # Two cooling decays, both from an all-austenite wire: the first from top, the second
+    # from a hold at a lower current inside the hysteresis (above where cooling starts
+    # to move the angle, so nothing transforms back). Their temperatures differ by
+    # ln(top^2 / i^2) ~ 0.25 in the log, where two steps that each had to reach the
+    # hot end from cold differed by ~0.09 (10 ms of crossing time moved tau 6 %).
+    for k in (1, 2):
+        prog.hold(f"step_{k}_on", top, HOLD_S)
+        if k == 2:
+            prog.hold("step_2_hold", decay_hold_current(top, branches), HOLD_S)
         prog.hold(f"step_{k}_off", 0.0, DECAY_S)
+
+
+def decay_hold_current(top: float, branches: dict) -> float:
+    """Half way from where the cooling branch starts (95 % of the stroke) to top: far
+    enough above it that the wire stays austenite (about 8 K for a 2 K spread)."""
+    return 0.5 * (branches["cooling_start_a"] + top)
 
 
 def _smooth(x: np.ndarray, n: int = SMOOTH_TICKS) -> np.ndarray:
@@ -297,6 +306,41 @@ def _applied(u: np.ndarray, on: slice, off: slice) -> tuple[slice, slice]:
     return slice(rise, fall), slice(fall, off.stop)
 
 
+def _fall_start(u: np.ndarray, before: slice, off: slice) -> tuple[float, int]:
+    """The current held at the end of before, and where in off the device's current
+    fell to 0 in heat: a fall slewed linearly from i leaves the wire the heat of i for
+    a third of its length, where the current passes 2 i / 3 (a command lands late)."""
+    held = float(np.median(u[before][-CTRL_RATE_HZ:]))
+    return held, off.start + int(np.argmax(u[off] < 2.0 / 3.0 * held))
+
+
+DECAY_LEVELS = np.linspace(0.1, 0.9, 17)  # of the stroke: the decays' crossings compared
+
+
+def cooling_time_constant(u, theta, segments, cold: float, stroke: float) -> float | None:
+    """tau from the two cooling decays: each starts at 0 A from a steady all-austenite
+    wire, T - T_amb = k i^2 (i the current held before it), so after that they follow
+    the same path and every angle level is crossed later by tau ln(i1^2 / i2^2) in the
+    first. The median over DECAY_LEVELS (a lost or noisy stretch moves only a few).
+    None when a hold did not keep the full stroke (the wire was not all austenite)."""
+    decays = []
+    for before, name in (("step_1_on", "step_1_off"), ("step_2_hold", "step_2_off")):
+        seg, off = _segment(segments, before), _segment(segments, name)
+        i, fall = _fall_start(u, seg, off)
+        if float(np.mean(theta[seg][-CTRL_RATE_HZ:])) - cold < 0.98 * stroke:
+            return None
+        times = [_crossing_s(theta, slice(fall, off.stop), cold + f * stroke, False)
+                 for f in DECAY_LEVELS]
+        if None in times:
+            return None
+        decays.append((i, np.asarray(times)))
+    (i1, t1), (i2, t2) = decays
+    if not i1 > 1.01 * i2:
+        return None
+    tau = float(np.median(t1 - t2)) / np.log(i1**2 / i2**2)
+    return tau if tau > 0 else None
+
+
 def _crossing_s(theta, seg: slice, level: float, rising: bool) -> float | None:
     """Seconds into seg until theta first reaches level (from below if rising)."""
     hit = theta[seg] >= level if rising else theta[seg] <= level
@@ -311,31 +355,23 @@ def analyse(u: np.ndarray, theta_raw: np.ndarray, segments, deg_per_count: float
     cold = float(np.median(theta_raw[rest]))
     noise_deg = float(np.std(theta_raw[rest]))
     major = _segment(segments, "major_loop")
-    # Cooling time constant: T - T_amb decays from the step's steady k i^2, so the time
-    # to the 50 % angle after steps at i1 and i2 differs by tau ln(i1^2 / i2^2).
     stroke = float(np.max(theta[major])) - cold
-    steps, crossings = [], []
+    steps = []
     for k in (1, 2):
         on, off = _applied(u, _segment(segments, f"step_{k}_on"),
                            _segment(segments, f"step_{k}_off"))
         i = float(np.max(u[on]))
         hot = float(np.mean(theta[on][-CTRL_RATE_HZ:]))
         own = hot - cold
-        step = {"current_a": i, "hot_deg": hot,
+        step = {"current_a": i, "hot_deg": hot, "decay_from_a": float(np.median(
+                    u[on][-CTRL_RATE_HZ:])),
                 "dead_time_s": _crossing_s(theta, on, cold + 0.05 * own, True),
                 "rise_95_percent_s": _crossing_s(theta, on, cold + 0.95 * own, True),
                 "fall_50_percent_s": _crossing_s(theta, off, cold + 0.5 * own, False),
                 "fall_5_percent_s": _crossing_s(theta, off, cold + 0.05 * own, False),
                 "hold_s": (on.stop - on.start) / CTRL_RATE_HZ}
         steps.append(step)
-        if own > 0.95 * stroke:  # from the full hot end: both decays cross the same level
-            crossings.append((i, _crossing_s(theta, off, cold + 0.5 * stroke, False)))
-    tau = None
-    if len(crossings) == 2 and None not in (crossings[0][1], crossings[1][1]) \
-            and crossings[0][0] > crossings[1][0] * 1.01:
-        (i1, t1), (i2, t2) = crossings
-        tau = (t1 - t2) / np.log(i1**2 / i2**2)
-        tau = float(tau) if tau > 0 else None
+    tau = cooling_time_constant(u, theta, segments, cold, stroke)
     b = _branches(u[major], theta[major], cold, tau)
     pl = priors.plant
     out = {"format": FORMAT, "rest_angle_deg": cold, "noise_deg_rms": noise_deg,
