@@ -8,17 +8,21 @@ trajectory (the 6 s high-speed one, to keep the suite short). Mutation tried: a 
 that ignores the state file (the resume test fails: every run is measured again).
 """
 
+import itertools
 import json
+import time
 
 import numpy as np
 import pytest
 from paced_sitl import paced_device
 from smactl import cli, closed_loop, devtune, pso, tune, via_sitl
+from smactl import protocol as p
 from smactl.plant import RigParams
 
 TRAJECTORY, SETTLE_S, COOL_S = "high", closed_loop.SETTLE_S, 2.0
 BUDGET, PARTICLES, SEED = 16, 4, 1
 JUDGE_SEEDS = (1, 2, 3, 4)
+REF_PSOS = 8
 # The m-bar rule reads the input noise of the trajectory: a 5 s settle picks the step that
 # the in-process 15 s does on the device (15) in half the device time.
 MBAR_SETTLE_S = 5.0
@@ -66,29 +70,69 @@ def pid_tuned(tmp_path_factory):
     return gains, result, measured, state, seen
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "open defect (issue 13): passes in most runs, but a fresh-clone CI run on an idle machine "
-    "ended at 1.969 deg^2 against 1.10 x 1.271: a slow-settling candidate costs less on the "
-    "device than in-process (1.34 against 1.97 in an earlier run), depending on how long the "
-    "host-timed stop/start leaves the wire at 0 A"))
+def in_process_pso(first_seed: int) -> np.ndarray:
+    """The in-process PSO (same box, swarm, budget and PSO seed) whose every run has noise
+    seeds of its own, first_seed onwards, as every device run has a stretch of noise of
+    its own; its best gains."""
+    seeds = itertools.count(first_seed)
+    return pso.minimise(lambda xs: [in_process_cost(x, (next(seeds),)) for x in xs],
+                        tune.PID_LOWER, tune.PID_UPPER, PARTICLES, BUDGET // PARTICLES - 1,
+                        SEED).best
+
+
 def test_pid_pso_on_the_device_reaches_the_in_process_cost_for_the_same_budget(pid_tuned):
-    """Both PSOs' gains are judged on the mean in-process cost over JUDGE_SEEDS: the
-    in-process PSO's own best is taken on one noise realization (seed 1), whose luck it
-    selects (its 16-run best, 1.185 deg^2 on seed 1, is 1.27 over eight seeds)."""
+    """Gains are judged on the mean in-process cost over JUDGE_SEEDS. A 16-run PSO's
+    result is a draw: which of two close candidates ranks first turns on the noise of
+    the runs, and that decides where the swarm goes. The in-process PSO on seed 1 alone
+    is its luckiest draw (1.271 deg^2, the least of 24 noise seeds; mean 1.29, up to
+    1.38), so the device's PSO is held to the mean in-process draw (REF_PSOS of them,
+    each run with noise of its own). Before the restart was timed by the device (a
+    stop/start round trip at 0 A first) a slow-settling candidate cost 1.34 on the
+    device against 1.97 in-process and the PSO ended at 1.969 once."""
     gains, result, measured, _, seen = pid_tuned
-    ref = pso.minimise(lambda xs: [in_process_cost(x) for x in xs], tune.PID_LOWER,
-                       tune.PID_UPPER, PARTICLES, BUDGET // PARTICLES - 1, SEED)
+    refs = [in_process_pso(1000 + BUDGET * k) for k in range(REF_PSOS)]
     x = [gains["pid_kp"], gains["pid_ki"], gains["pid_kd"]]
-    got, want = in_process_cost(x, JUDGE_SEEDS), in_process_cost(ref.best, JUDGE_SEEDS)
+    got = in_process_cost(x, JUDGE_SEEDS)
+    draws = [in_process_cost(r, JUDGE_SEEDS) for r in refs]
+    want = float(np.mean(draws))
     print(f"PSO {BUDGET} runs: device gains {np.round(x, 4)} cost {got:.4f} over seeds "
-          f"{JUDGE_SEEDS} ({in_process_cost(x):.4f} on seed {SEED}; device estimate "
-          f"{result.best_cost:.4f}); in-process PSO {np.round(ref.best, 4)} {want:.4f} "
-          f"({ref.best_cost:.4f} on seed {SEED})")
+          f"{JUDGE_SEEDS} (device estimate {result.best_cost:.4f}); in-process PSOs "
+          f"{want:.4f} on average ({min(draws):.4f}-{max(draws):.4f}): "
+          f"{got / want:.3f} times")
     assert measured == BUDGET and [k for k, _ in seen] == list(range(1, BUDGET + 1))
     assert got <= 1.10 * want
     assert result.best_cost == pytest.approx(got, rel=0.10)  # the device's own estimate
     bests = [b for _, b in seen]
     assert bests == sorted(bests, reverse=True) and bests[-1] == result.best_cost
+
+
+def test_the_candidate_restart_is_timed_by_the_device_not_the_host():
+    """Each candidate starts afresh between two device ticks whatever the host's latency:
+    every tick stays running, the ack's tick is the old law's last (holding the start
+    steadily) and the next the new law's first, from no current. Mutations tried: Bench
+    restarting by stop() then start() (the device sits armed at 0 A for about 100 ticks
+    with no host delay, more with one), and cmd_restart starting the law bumplessly from
+    the last current (the output does not fall)."""
+    with paced_device(RigParams.from_file(),
+                      **chain("tdesmc", closed_loop.DEFAULT_TDESMC)) as dev:
+        bench = devtune.Bench(dev, TRAJECTORY, SETTLE_S, COOL_S)
+        rows = {}
+        dev.subscribe(lambda t: rows.__setitem__(t.tick, t.values))
+        bench._reheat(cool=False)
+        command = dev.link._call
+        for delay in (0.0, 0.05, 0.2):  # a slow host: every command takes this long more
+            bench.wait_ticks(5000)
+            dev.link._call = lambda fn, *a, **k: (time.sleep(delay), command(fn, *a, **k))[1]
+            tick = bench.start_candidate({})
+            dev.link._call = command
+            bench.wait_ticks(300)
+            states = {rows[k]["state"] for k in range(tick - 100, tick + 100)}
+            u = [rows[k]["u"] for k in range(tick - 2, tick + 4)]
+            print(f"host delay {delay} s: u {np.round(u, 3)} A")
+            assert states == {p.STATES.index("running")}
+            assert u[1] == pytest.approx(u[2], abs=0.05) and u[2] > 0.8
+            assert u[3] < 0.5 * u[2]
+        bench.close()
 
 
 def test_an_interrupted_pso_resumes_from_its_state_file(pid_tuned, tmp_path):

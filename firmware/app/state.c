@@ -28,6 +28,15 @@ void app_hardware_fault(uint32_t cause)
     hal_irq_restore(flag);
 }
 
+// The law from rest at the measured angle with no current, as configured by the writes
+// before it; the reference from the next tick.
+static void start_afresh(void)
+{
+    app_apply_param_changes();
+    control_start(dev.angle_raw, 0);
+    reference_start(dev.tick + 1u, dev.angle_raw);
+}
+
 enum error_code state_request(enum state_action action)
 {
     switch (action) {
@@ -44,10 +53,8 @@ enum error_code state_request(enum state_action action)
     case ACTION_RUN:
         if (dev.state != STATE_ARMED)
             return ERR_BAD_STATE;
-        app_apply_param_changes(); // the law starts as configured by the writes before run
+        start_afresh();
         dev.state = STATE_RUNNING;
-        control_start(dev.angle_raw, 0);
-        reference_start(dev.tick + 1u, dev.angle_raw);
         return ERR_OK;
     case ACTION_STOP:
         if (dev.state != STATE_RUNNING)
@@ -94,6 +101,16 @@ enum error_code cmd_stop(struct reply *r)
 {
     (void)r;
     return state_request(ACTION_STOP);
+}
+
+// Not a CAN action: only the serial link's tuning runs need it.
+enum error_code cmd_restart(struct reply *r)
+{
+    (void)r;
+    if (dev.state != STATE_RUNNING)
+        return ERR_BAD_STATE;
+    start_afresh(); // between two ticks (commands run with the tick masked): no gap
+    return ERR_OK;
 }
 
 enum error_code cmd_clear_faults(struct reply *r)

@@ -348,6 +348,12 @@ class Device:
         """RUNNING -> ARMED (current off)."""
         self.link.action("stop")
 
+    def restart(self) -> int:
+        """RUNNING: the law starts afresh (no current, no integral) at the measured angle
+        between two device ticks, as stop() then start() with no tick at 0 A between them;
+        returns the device tick. Serial link only."""
+        return self.link.action("restart")
+
     def estop(self) -> None:
         self.link.action("estop")
 

@@ -64,7 +64,10 @@ class Bench:
                                        "(trajectories are not available over CAN)")
         if trajectory not in p.PAPER_PRESETS:
             raise TuneError(f"trajectory must be one of {', '.join(p.PAPER_PRESETS)}")
+        from smactl.via_sitl import paper_moves
+
         self.dev, self.trajectory = dev, trajectory
+        self.moves = paper_moves(trajectory)  # (from, to, ticks), Q16.16 degrees
         self.settle, self.cool = round(settle_s * 1000), round(cool_s * 1000)
         self.tick, self.recording = -1, False
         self.baseline: dict = {}  # gains that reheat the wire safely (the device's own)
@@ -135,30 +138,44 @@ class Bench:
         self.wait_ticks(round(RESETTLE_S * 1000))
         self.warm = True
 
+    def start_candidate(self, values: dict) -> int:
+        """values (runtime gains), then the law started afresh by the device between two
+        ticks (the restart command), as closed_loop.run starts it, with the queue of a
+        settle hold at the start and the trajectory restarting on the same tick: no
+        host-timed stretch at 0 A, and the trajectory begins exactly settle ticks later
+        (a candidate in a limit cycle costs what the cycle's phase then gives).
+        Returns the restart's tick."""
+        dev, link = self.dev, self.dev.link
+        for name, value in values.items():
+            dev.params.set(name, value)
+        link.hold(api.PRESET_START_DEG)  # where the queue's first move starts
+        link.command("traj_clear")
+        if self.settle:
+            link.command("traj_append", to=p.to_q16(api.PRESET_START_DEG), ticks=self.settle)
+        for _start, to, ticks in self.moves:
+            link.command("traj_append", to=to, ticks=ticks)
+        dev.params.set("mode", "traj")  # the law takes over bumplessly for a moment
+        return dev.restart()
+
     def _run_once(self, values: dict, cool: bool) -> RunCost | str:
         dev = self.dev
+        ticks = sum(m[2] for m in self.moves)
         try:
             if cool or not self.warm:
                 self._reheat(cool)
-            for name, value in values.items():  # runtime gains: taken over bumplessly
-                dev.params.set(name, value)
-            # Stopped and started again the law begins afresh (firmware/app/state.c),
-            # after one round trip at 0 A: a command more in between is a longer gap.
-            dev.stop()
-            dev.start()
-            self.wait_ticks(self.settle)
             self.rows, self.recording = {}, True
-            r = dev.run(self.trajectory, settle_s=0.0)
+            begin = self.start_candidate(values) + 1 + self.settle
+            self.wait_ticks(begin + ticks - self.tick)
         except api.DeviceFaultError as exc:
             self.recording, self.warm = False, False
             dev.clear_faults()
             return RunCost(FAULT_COST, float("inf"), float("inf"), str(exc))
         finally:
             self.recording = False
-        rows = [self.rows.get(k) for k in range(r.start_tick, r.start_tick + r.ticks)]
+        rows = [self.rows.get(k) for k in range(begin, begin + ticks)]
         lost = sum(x is None for x in rows)
-        if lost > r.ticks // 100:
-            return f"{lost} of {r.ticks}"
+        if lost > ticks // 100:
+            return f"{lost} of {ticks}"
         data = np.array([x for x in rows if x is not None])
         mse_meas = float(np.mean((data[:, 0] - data[:, 1]) ** 2))
         return RunCost(max(mse_meas - self.noise_var, 0.0), float(np.sqrt(mse_meas)),

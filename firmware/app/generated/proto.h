@@ -13,7 +13,7 @@
 
 static const uint32_t FIRMWARE_VERSION = 256u; // 0.1.0
 static const uint16_t PROTOCOL_VERSION = 1u;
-static const uint32_t SCHEMA_HASH = 0xa7fa86e0u;
+static const uint32_t SCHEMA_HASH = 0x26a9ae75u;
 enum { FRAME_MAX = 250, DICT_CHUNK = 192, STREAM_MAX = 48, STREAM_BUFFER = 256, TRAJ_QUEUE = 8 };
 
 enum dev_state {
@@ -84,6 +84,7 @@ enum command_id {
     CMD_DISARM = 4,
     CMD_RUN = 5,
     CMD_STOP = 6,
+    CMD_RESTART = 9,
     CMD_CLEAR_FAULTS = 7,
     CMD_ESTOP = 8,
     CMD_PARAM_GET = 16,
@@ -200,8 +201,8 @@ extern const struct param_def param_table[PARAM_COUNT];
 // Index of the parameter with this id, or -1.
 int param_find(uint16_t id);
 
-extern const uint8_t dictionary[17585];
-enum { DICTIONARY_LEN = 17585 };
+extern const uint8_t dictionary[17856];
+enum { DICTIONARY_LEN = 17856 };
 
 // Reply under construction: the reply_* encoders fill buf and set len.
 struct reply {
@@ -238,6 +239,8 @@ enum error_code cmd_disarm(struct reply *r);
 enum error_code cmd_run(struct reply *r);
 
 enum error_code cmd_stop(struct reply *r);
+
+enum error_code cmd_restart(struct reply *r);
 
 enum error_code cmd_clear_faults(struct reply *r);
 
