@@ -125,6 +125,22 @@ def test_fit_recovers_each_identified_parameter_within_10_percent(fitted):
     assert "density" in report["left_at_prior"]
 
 
+def test_fit_measures_the_converter_lag(fitted):
+    """The delay from the device's current write to the wire's current: the rig's
+    transport delay and its converter pole (sim/params.toml, sim/rig.c) plus the
+    external-plant convention's tick, 4 ms. One record: 4.6 +- 0.55 ms over 8 steps.
+    Tolerance 1.5 ms: the steps' scatter at the doubled noise (about 1.5 ms each) and
+    the fitted plant's own onset, which a 0.3 % error in it moves by about 0.4 ms."""
+    lag = fitted[1]["converter_lag"]
+    rig = perturbed().rig
+    truth = (rig["delay_ticks"] + 1) / 1000 + rig["vi_lag"]
+    print(f"converter lag {lag['value_s'] * 1000:.2f} +- {lag['standard_error_s'] * 1000:.2f}"
+          f" ms, true {truth * 1000:.2f} ms; per step {np.round(lag['per_step_s'], 4)}")
+    assert len(lag["per_step_s"]) == characterize.LAG_STEPS
+    assert lag["value_s"] == pytest.approx(truth, abs=1.5e-3)
+    assert lag["standard_error_s"] < 1e-3
+
+
 def mean_pid_rms(params: RigParams | None) -> float:
     """The paper's PID on mid speed, RMS error averaged over noise seeds 1-8.
 

@@ -166,6 +166,8 @@ DEVICE_SIGNALS = ("theta_raw", "u", "state", "fault")
 LOOP_A_PER_S = 0.04   # the loops; their thermal lag (tau * rate ~ 0.1 A) is compensated
 FAST_A_PER_S = 0.15   # legs to and from the loops, where nothing is measured
 REST_S, HOLD_S, DECAY_S = 10.0, 12.0, 15.0
+LAG_STEPS, LAG_STEP_A = 8, 0.2  # the converter-lag steps (fit.converter_lag)
+LAG_LOW_S, LAG_HOLD_S, LAG_STEP_S = 3.0, 5.0, 0.4
 RESEND_TICKS = 50     # a set_current at least this often also feeds the link watchdog
 SMOOTH_TICKS = 100    # moving average on the raw angle before thresholds (noise / 10)
 MIN_STROKE_DEG = 2.0
@@ -223,6 +225,15 @@ def second_programme(prog: Programme, top: float, branches: dict) -> None:
     loops = [up, up - 1.3 * w, up - 0.4 * w, up - 1.0 * w, top,
              min(down + 0.3, top), down, down + 1.3 * w, down + 0.4 * w, down + 1.0 * w]
     prog.ramp("minor_loops", [min(max(i, 0.0), top) for i in loops], LOOP_A_PER_S)
+    # Converter lag: small steps up from a hold on the heating branch, where the angle
+    # answers within milliseconds (from 0 A the wire takes a second to heat). Each time
+    # from a current below the loop, so the hold comes back to the heating branch.
+    hold = branches["heating_start_a"] + 0.6 * (up - branches["heating_start_a"])
+    step = min(LAG_STEP_A, top - hold)
+    for k in range(LAG_STEPS):
+        prog.hold(f"lag_low_{k}", max(branches["cooling_end_a"] - 0.2, 0.0), LAG_LOW_S)
+        prog.hold(f"lag_hold_{k}", hold, LAG_HOLD_S)
+        prog.hold(f"lag_step_{k}", hold + step, LAG_STEP_S)
     prog.ramp("leave", [0.0], FAST_A_PER_S)
     prog.hold("settle", 0.0, DECAY_S)
     # Two cooling decays, both from an all-austenite wire: the first from top, the second
@@ -384,9 +395,8 @@ def analyse(u: np.ndarray, theta_raw: np.ndarray, segments, deg_per_count: float
            "hysteresis_width_a": b["heating_mid_a"] - b["cooling_mid_a"],
            "cooling_time_constant_s": tau, "steps": steps,
            "converter_lag_s": None,
-           "converter_lag_note": "not observable from the angle: the wire's thermal lag "
-                                 "(seconds) hides the converter's (milliseconds); the fit "
-                                 "keeps its prior",
+           "converter_lag_note": "needs the plant's own onset after each lag step: "
+                                 "`smactl fit` estimates it with the fitted plant",
            "currents_lag_compensated": tau is not None}
     if tau is not None:
         # Temperature from the first-order thermal model: the measured tau and the prior

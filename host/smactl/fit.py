@@ -67,6 +67,63 @@ def simulate(params: RigParams, u: np.ndarray) -> np.ndarray:
     return plant.run(current)["theta"]
 
 
+LAG_GRID_S = np.arange(0.0, 0.0101, 0.00025)  # candidate lags for each step
+LAG_BEFORE, LAG_AFTER = 60, 60  # ticks around a step's rise compared
+MIN_LAG_STEPS = 3
+
+
+def converter_lag(params: RigParams, u: np.ndarray, theta: np.ndarray, segments) -> dict | None:
+    """The delay [s] from the device's current write to the wire's current (the
+    sampling convention's tick, the converter's transport delay and its pole, as one),
+    from the lag steps: per step, the delay at which params' plant, run from cold on the
+    logged current up to just before the step, best follows the raw angle over the
+    LAG_AFTER ticks after the rise (the pre-step mean removed). The plant's own onset
+    (stiction, the slider's mass) thus counts as the plant's, not as lag. Mean and its
+    standard error over the steps; None without them (an older record)."""
+    from smactl._native._smaplant import ffi, lib
+
+    rises = []
+    for name, a, b in segments:
+        if name.startswith("lag_step_") and a > LAG_BEFORE and b + LAG_AFTER < len(u):
+            before = float(u[a - 1])
+            k = a + int(np.argmax(u[a:b] > before + 0.5 * (float(np.max(u[a:b])) - before)))
+            rises.append(k)
+    if len(rises) < MIN_LAG_STEPS:
+        return None
+    shift = int(params.rig["delay_ticks"]) + 1
+    plant = Plant(params)
+    plant.reset()
+    size, sub = ffi.sizeof("struct plant"), plant.substeps
+    current, done, states = np.concatenate([np.zeros(shift), u[:-shift]]), 0, []
+    for k in rises:
+        plant.run(current[done:k - LAG_BEFORE])
+        done = k - LAG_BEFORE
+        state = ffi.new("struct plant *")
+        ffi.memmove(state, plant._c, size)
+        states.append(state)
+    work, cur = ffi.new("struct plant *"), ffi.new("double[]", sub)
+    per_step = []
+    for k, state in zip(rises, states):
+        window = np.arange(k - LAG_BEFORE, k + LAG_AFTER)
+        costs = []
+        for lag in LAG_GRID_S:
+            ffi.memmove(work, state, size)
+            sim = np.empty(len(window))
+            for j, tick in enumerate(window):
+                for s in range(sub):  # the current written lag earlier, per sub-step
+                    cur[s] = u[int(np.floor(tick + (s + 0.5) / sub - lag * 1000.0))]
+                lib.plant_tick(work, cur)
+                sim[j] = lib.plant_angle(work)
+            r = theta[window] - sim
+            r -= np.mean(r[:LAG_BEFORE - 5])
+            costs.append(float(np.sum(r[LAG_BEFORE:] ** 2)))
+        per_step.append(float(LAG_GRID_S[int(np.argmin(costs))]))
+    lags = np.asarray(per_step)
+    return {"value_s": float(lags.mean()),
+            "standard_error_s": float(lags.std(ddof=1) / np.sqrt(len(lags))),
+            "per_step_s": per_step}
+
+
 def noise_from_rest(noise_deg_rms: float, params: RigParams) -> float:
     """raw_noise_counts that gives the raw noise measured at rest: the measured variance is
     the noise's plus lsb^2 / 12 of (noise-dithered) quantisation."""
@@ -152,6 +209,7 @@ def fit(directory: str | pathlib.Path, prior: RigParams | None = None) -> tuple[
         "value": fitted.sensor["raw_noise_counts"],
         "prior": prior.sensor["raw_noise_counts"], "standard_error": None,
         "how": "from the rest record's raw noise"}
+    report["converter_lag"] = converter_lag(fitted, u, theta, summary["segments"])
     report["hysteresis_width_k"] = fitted.plant["austenite_mid"] - fitted.plant["martensite_mid"]
     report["left_at_prior"] = dict(rejected)
     for section in ("plant", "rig"):
@@ -217,6 +275,10 @@ def main(args: argparse.Namespace) -> int:
             print(f"{name:22} {why}")
     print(f"hysteresis width {report['hysteresis_width_k']:.2f} K (austenite_mid - "
           "martensite_mid)")
+    lag = report["converter_lag"]
+    print("converter lag " + (f"{lag['value_s'] * 1000:.2f} +- {lag['standard_error_s'] * 1000:.2f} ms "
+          "(write to wire current; delay_ticks and vi_lag stay at their priors)"
+          if lag else "not measured (no lag steps in the record)"))
     print(f"residual RMS {report['residual_rms_deg']:.4f} deg; wrote {out}, {figure} and "
           f"{out.with_suffix('.fit.json')}", file=sys.stderr)
     return 0
