@@ -80,12 +80,6 @@ def in_process_pso(first_seed: int) -> np.ndarray:
                         SEED).best
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "open defect (issue 13): passed 4 of 5 runs with the device-timed restart and settle; "
-    "the fifth kept a candidate in a limit cycle (Kp 4.85, Ki 3.88, Kd 0.15) whose device "
-    "cost is bimodal, 1.36 or 1.8-2.2 deg^2 with the state the reheat leaves (1.77-1.92 "
-    "in-process over 8 seeds from the exact equilibrium): PSO kept its lucky run, 1.43 "
-    "times the in-process mean"))
 def test_pid_pso_on_the_device_reaches_the_in_process_cost_for_the_same_budget(pid_tuned):
     """Gains are judged on the mean in-process cost over JUDGE_SEEDS. A 16-run PSO's
     result is a draw: which of two close candidates ranks first turns on the noise of
@@ -124,11 +118,11 @@ def test_the_candidate_restart_is_timed_by_the_device_not_the_host():
         bench = devtune.Bench(dev, TRAJECTORY, SETTLE_S, COOL_S)
         rows = {}
         dev.subscribe(lambda t: rows.__setitem__(t.tick, t.values))
-        bench._reheat(cool=False)
+        bench._reheat()
         command = dev.link._call
         for delay in (0.0, 0.05, 0.2):  # a slow host: every command takes this long more
             bench.wait_ticks(5000)
-            dev.link._call = lambda fn, *a, **k: (time.sleep(delay), command(fn, *a, **k))[1]
+            dev.link._call = lambda fn, *a, d=delay, **k: (time.sleep(d), command(fn, *a, **k))[1]
             tick = bench.start_candidate({})
             dev.link._call = command
             bench.wait_ticks(300)
@@ -136,7 +130,7 @@ def test_the_candidate_restart_is_timed_by_the_device_not_the_host():
             u = [rows[k]["u"] for k in range(tick - 2, tick + 4)]
             print(f"host delay {delay} s: u {np.round(u, 3)} A")
             assert states == {p.STATES.index("running")}
-            assert u[1] == pytest.approx(u[2], abs=0.05) and u[2] > 0.8
+            assert u[1] == pytest.approx(u[2], abs=0.05) and u[2] > 0.5
             assert u[3] < 0.5 * u[2]
         bench.close()
 

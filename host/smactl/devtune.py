@@ -30,8 +30,12 @@ STATE_FORMAT = "smactl-devtune 1"
 FAULT_COST = 1e4  # deg^2: a run that faulted ranks below any that finished
 REST_RECORD_S = 2.0
 RUN_ATTEMPTS = 3
-WARM_UP_S = 5.0  # after a cooling wait: reheat to the start angle with the baseline gains
-RESETTLE_S = 1.0  # ... then at the full i_max, after the stop that sets it
+# The reheat before each run (Bench._reheat): at least this long at 0 A, a ramp, a hold.
+REHEAT_COOL_S, REHEAT_RAMP_S, REHEAT_HOLD_S = 6.0, 3.0, 6.0
+RESEND_TICKS = 100  # the ramp's steps
+BASELINE_HOLD_S = 10.0  # the device's own gains holding the start, once
+HOLD_MEAN_TICKS = 500  # the last ticks of a hold averaged
+HOLD_SLOPE_DEG_PER_A = 100.0  # about the heating branch's: a 40 deg stroke over 0.4 A
 # PSO boxes in firmware units. PID as tune.py; TDE-HTSMC: lambda1, lambda2 [1/s], k.
 BOXES = {"pid": (("pid_kp", "pid_ki", "pid_kd"), tune.PID_LOWER, tune.PID_UPPER),
          "tdesmc": (("lambda1", "lambda2", "k"), (1.0, 1.0, 0.0), (20.0, 20.0, 5.0))}
@@ -76,6 +80,8 @@ class Bench:
         self.rest_theta: list[float] = []
         self.warm = False
         self.i_max = dev.params.get("i_max")
+        self.i_cap = min(self.i_max, dev.params.get("i2t_continuous"))
+        self.i_hold: float | None = None  # open-loop current that rests the wire at the start
         dev.subscribe(self._on_record)
         dev.start_telemetry(SIGNALS, 1)
         self.noise_var = self._noise_at_rest()
@@ -108,10 +114,8 @@ class Bench:
     def run(self, values: dict, cool: bool = True) -> RunCost:
         """One run as closed_loop.run makes it: the law started afresh (no current, no
         integral) at the start angle with values (runtime parameters), holding it for the
-        settling time, then the trajectory. Before it the wire is brought to the start:
-        after a cooling wait at 0 A (if cool) the device's own gains reheat it with the
-        current held to i2t_continuous, so the heat integral cannot grow (from cold a full
-        2 A would trip i2t before any candidate ran).
+        settling time, then the trajectory. Before it (if cool, or the first time) the
+        wire is reheated to the start by heating only (_reheat).
         A run that lost more than 1 % of its telemetry (a stalled host) is repeated."""
         for _attempt in range(RUN_ATTEMPTS):
             cost = self._run_once(values, cool)
@@ -122,21 +126,54 @@ class Bench:
         raise TuneError(f"telemetry lost in {RUN_ATTEMPTS} runs in a row ({cost}): the "
                         "host cannot keep up with 1 kHz")
 
-    def _reheat(self, cool: bool) -> None:
+    def _reheat(self) -> None:
+        """The wire to the start by heating only, as closed_loop.run starts the plant on
+        its heating branch: after a cooling wait at 0 A (`--cool`, at least REHEAT_COOL_S)
+        to turn it back to martensite (which clears the hysteresis' memory of reversals),
+        a ramp in open loop to the hold current and a hold at it. A reheat by a closed
+        loop overshoots and reverses, and a candidate in a limit cycle then fell into one
+        cycle or another (1.36 or 1.8-2.2 deg^2, 1.9 in-process); after this one into the
+        same one. The hold current comes from the device's own gains holding the start
+        once, and is corrected by each reheat's angle; it never exceeds i2t_continuous, so
+        the heat integral cannot grow."""
+        dev = self.dev
+        if self.i_hold is None:
+            self.i_hold = self._closed_loop_hold_current()
+        commands._safe_stop(dev)
+        self.wait_ticks(max(self.cool, round(REHEAT_COOL_S * 1000)))
+        dev.params.set("mode", "openloop")
+        if dev.status()["state"] == "disarmed":
+            dev.arm()
+        if dev.status()["state"] == "armed":
+            dev.start()
+        steps = round(REHEAT_RAMP_S * 1000) // RESEND_TICKS
+        for k in range(1, steps + 1):  # monotone: the temperature only rises
+            dev.link.command("set_current", current=p.to_q16(self.i_hold * k / steps))
+            self.wait_ticks(RESEND_TICKS)
+        self.rows, self.recording = {}, True
+        self.wait_ticks(round(REHEAT_HOLD_S * 1000))
+        self.recording = False
+        angle = float(np.mean([r[1] for r in list(self.rows.values())[-HOLD_MEAN_TICKS:]]))
+        step = (api.PRESET_START_DEG - angle) / HOLD_SLOPE_DEG_PER_A
+        self.i_hold = min(max(self.i_hold + 0.5 * step, 0.0), self.i_cap)
+        self.warm = True
+
+    def _closed_loop_hold_current(self) -> float:
+        """The mean current with which the device's own gains hold the start, reheated
+        from here with the current held to i2t_continuous (from cold a full 2 A would
+        trip i2t before any candidate ran)."""
         dev = self.dev
         commands._safe_stop(dev)
-        if cool:
-            self.wait_ticks(self.cool)
-        dev.params.set("i_max", min(self.i_max, dev.params.get("i2t_continuous")))
+        dev.params.set("i_max", self.i_cap)
         for name, value in self.baseline.items():
             dev.params.set(name, value)
         dev.hold(api.PRESET_START_DEG)
-        self.wait_ticks(round(WARM_UP_S * 1000))
-        dev.stop()  # i_max is not a runtime parameter; the wire is warm now
-        dev.params.set("i_max", self.i_max)
-        dev.start()
-        self.wait_ticks(round(RESETTLE_S * 1000))
-        self.warm = True
+        self.rows, self.recording = {}, True
+        self.wait_ticks(round(BASELINE_HOLD_S * 1000))
+        self.recording = False
+        commands._safe_stop(dev)
+        dev.params.set("i_max", self.i_max)  # not a runtime parameter: set while stopped
+        return float(np.mean([r[2] for r in list(self.rows.values())[-HOLD_MEAN_TICKS:]]))
 
     def start_candidate(self, values: dict) -> int:
         """values (runtime gains), then the law started afresh by the device between two
@@ -162,7 +199,7 @@ class Bench:
         ticks = sum(m[2] for m in self.moves)
         try:
             if cool or not self.warm:
-                self._reheat(cool)
+                self._reheat()
             self.rows, self.recording = {}, True
             begin = self.start_candidate(values) + 1 + self.settle
             self.wait_ticks(begin + ticks - self.tick)
@@ -326,9 +363,8 @@ def _tune_on_device(args: argparse.Namespace) -> int:
                 for m, n in zip(sweep.mbar, sweep.noise_a):
                     print(f"mbar {m:.4g}: input noise {n:.4f} A", file=sys.stderr)
             else:
-                print(f"PSO ({args.which}): " + _estimate(args.budget,
-                                                          args.cool + WARM_UP_S + RESETTLE_S
-                                                          + run_s),
+                reheat_s = max(args.cool, REHEAT_COOL_S) + REHEAT_RAMP_S + REHEAT_HOLD_S
+                print(f"PSO ({args.which}): " + _estimate(args.budget, reheat_s + run_s),
                       file=sys.stderr)
                 bar = tqdm(total=args.budget, desc=f"PSO {args.which}", unit="run",
                            file=sys.stderr)
