@@ -86,7 +86,28 @@ def test_summary_numbers_match_the_perturbed_plant(record):
     # by the programme instead of by the applied current, the late commands of the
     # lockstep run put it 11 % low.
     tau = characterize.thermal_time_constant(p.plant)
+    print(f"cooling tau {s['cooling_time_constant_s']:.4f} s, true {tau:.4f} s "
+          f"({s['cooling_time_constant_s'] / tau - 1:+.2%})")
     assert s["cooling_time_constant_s"] == pytest.approx(tau, rel=0.05)
+
+
+def test_cooling_time_constant_is_well_conditioned(record):
+    """10 ms more crossing time in the second decay moves tau by under 3 % (2.4 % with
+    its hold half way from the cooling branch's start to top; 6 % with the earlier two
+    steps from cold at 1.9 and 1.82 A, which flaked 1 in 5 under load)."""
+    out, s, _ = record
+    summary, u, theta = characterize.load_characterization(out)
+    theta = characterize._smooth(theta)
+    segments = summary["segments"]
+    args = (segments, s["rest_angle_deg"], s["stroke_deg"])
+    tau = characterize.cooling_time_constant(u, theta, *args)
+    assert tau == pytest.approx(s["cooling_time_constant_s"], rel=1e-9)
+    off = next(slice(a, b) for n, a, b in segments if n == "step_2_off")
+    late = theta.copy()
+    late[off.start + 10:off.stop] = theta[off.start:off.stop - 10]
+    moved = characterize.cooling_time_constant(u, late, *args) / tau - 1
+    print(f"tau {tau:.4f} s; the second decay 10 ms later: {moved:+.2%}")
+    assert 0 < -moved < 0.03
 
 
 def test_fit_recovers_each_identified_parameter_within_10_percent(fitted):
@@ -103,6 +124,22 @@ def test_fit_recovers_each_identified_parameter_within_10_percent(fitted):
         assert abs(got - want) <= 0.10 * abs(ref), name
     assert report["residual_rms_deg"] < 1.05 * report["noise_deg_rms"]  # noise is all left
     assert "density" in report["left_at_prior"]
+
+
+def test_fit_measures_the_converter_lag(fitted):
+    """The delay from the device's current write to the wire's current: the rig's
+    transport delay and its converter pole (sim/params.toml, sim/rig.c) plus the
+    external-plant convention's tick, 4 ms. One record: 4.6 +- 0.55 ms over 8 steps.
+    Tolerance 1.5 ms: the steps' scatter at the doubled noise (about 1.5 ms each) and
+    the fitted plant's own onset, which a 0.3 % error in it moves by about 0.4 ms."""
+    lag = fitted[1]["converter_lag"]
+    rig = perturbed().rig
+    truth = (rig["delay_ticks"] + 1) / 1000 + rig["vi_lag"]
+    print(f"converter lag {lag['value_s'] * 1000:.2f} +- {lag['standard_error_s'] * 1000:.2f}"
+          f" ms, true {truth * 1000:.2f} ms; per step {np.round(lag['per_step_s'], 4)}")
+    assert len(lag["per_step_s"]) == characterize.LAG_STEPS
+    assert lag["value_s"] == pytest.approx(truth, abs=1.5e-3)
+    assert lag["standard_error_s"] < 1e-3
 
 
 def mean_pid_rms(params: RigParams | None) -> float:
