@@ -208,15 +208,18 @@ def test_max_current_above_the_device_limits_is_refused_before_anything_moves(tm
 
 def test_open_loop_limits_are_enforced_by_the_device():
     """What characterize relies on, checked in mode openloop on the device itself: the
-    current range, the slew limit, and the watchdog if the host goes silent."""
+    current range, the slew limit, and the watchdog if the host goes silent.
+    The ramp (250 ticks) is read until it ends, with no watchdog: a loaded host that
+    reads 0.4 s of wall time saw only 196 ticks of it, or stalled past 100 ms."""
     from smactl import protocol as p
     from smactl.sitl import Sitl
 
+    top = p.to_q16(1.0)
     with Sitl("--realtime") as s:
         c = s.client()
         c.set("i_max", 1.0)
         c.set("slew_max", 0.004)
-        c.set("link_timeout_ms", 100)
+        c.set("link_timeout_ms", 0)
         for bad in (1.2, -0.1):
             with pytest.raises(p.DeviceError, match="out_of_range"):
                 c.command("set_current", current=p.to_q16(bad))
@@ -225,11 +228,14 @@ def test_open_loop_limits_are_enforced_by_the_device():
         c.set("mode", "openloop")
         c.command("arm")
         c.command("run")
-        c.command("set_current", current=p.to_q16(1.0))
-        frames = c.pump(0.4)
-        u = [f.raw["u"] for f in frames if f.values["state"] == p.STATES.index("running")]
-        steps = np.diff(u)
-        assert max(u) == p.to_q16(1.0) and 0 < steps.max() <= p.to_q16(0.004)
+        c.command("set_current", current=top)
+        frames = c.pump(30.0, until=lambda t: t.raw["u"] == top)
+        ramp = [(f.tick, f.raw["u"]) for f in frames
+                if f.values["state"] == p.STATES.index("running")]
+        ticks, u = np.array(ramp).T
+        per_tick = np.diff(u) / np.diff(ticks)  # a record the loaded host lost is a gap
+        assert u.max() == top and 0 < per_tick.max() <= p.to_q16(0.004)
+        c.set("link_timeout_ms", 100)
         frames = []  # silence: only telemetry is read
         while not frames or frames[-1].values["state"] != p.STATES.index("fault"):
             frames.append(c.wait_telemetry(lambda t: True, timeout=2.0))

@@ -18,9 +18,9 @@ import os
 import re
 import select
 import socket
+import struct
 import subprocess
 import sys
-import struct
 import tempfile
 import termios
 import threading

@@ -304,14 +304,28 @@ def check_identity(info: dict, dictionary: bytes) -> dict:
 # ---------------------------------------------------------------------------------------
 # Reliable client over any byte transport with read(n)/write(b) (pyserial works).
 
+# Every reliable exchange (serial commands, CAN parameter reads and writes) waits 25 ms
+# for its answer, doubling up to 1 s, over 10 retransmissions: 6.6 s in all. A loaded
+# Linux host was measured to hold a pty write or an ack back for up to 5.3 s, so a
+# shorter window reports a live device as lost. The device's own link watchdog
+# (link_timeout_ms) is what protects the wire.
+ACK_TIMEOUT_S, ACK_TIMEOUT_MAX_S, RETRANSMISSIONS = 0.025, 1.0, 10
+
+
+def ack_timeouts(first: float = ACK_TIMEOUT_S, most: float = ACK_TIMEOUT_MAX_S,
+                 retries: int = RETRANSMISSIONS) -> list[float]:
+    """The wait after each of the 1 + retries sends."""
+    return [min(first * 2 ** k, most) for k in range(retries + 1)]
+
+
+LINK_LOST_S = sum(ack_timeouts())
+
+
 class Client:
-    """One command in flight; acks matched by seq; retransmit with doubling timeout.
+    """One command in flight; acks matched by seq; retransmit with doubling timeout."""
 
-    The defaults give up after 6.6 s: a loaded Linux host was measured to stall a pty
-    write or an ack for up to 1.9 s, so a shorter window reports a live device as lost.
-    The device's own link watchdog (link_timeout_ms) is what protects the wire."""
-
-    def __init__(self, port, timeout: float = 0.025, max_timeout: float = 1.0, retries: int = 10):
+    def __init__(self, port, timeout: float = ACK_TIMEOUT_S, max_timeout: float = ACK_TIMEOUT_MAX_S,
+                 retries: int = RETRANSMISSIONS):
         self.port = port
         self.timeout, self.max_timeout, self.retries = timeout, max_timeout, retries
         self.seq = 0
@@ -363,8 +377,8 @@ class Client:
         """Send reliably; returns (status, device tick, reply bytes)."""
         self.seq = (self.seq + 1) & 0xFF
         frame = encode_frame(self.seq, msg, payload)
-        timeout = self.timeout
-        for attempt in range(self.retries + 1):
+        for attempt, timeout in enumerate(ack_timeouts(self.timeout, self.max_timeout,
+                                                       self.retries)):
             if self.lost is not None:
                 raise LinkError(f"{name}: the device vanished ({self.lost})")
             if attempt:
@@ -379,7 +393,6 @@ class Client:
                 if seq == self.seq:
                     f = unpack_fields(MESSAGES[MSG_ACK]["fields"], ack)
                     return f["status"], f["tick"], f["reply"]
-            timeout = min(timeout * 2, self.max_timeout)
         raise LinkError(f"{name}: no ack after {self.retries} retransmissions")
 
     def command(self, name: str, **args) -> dict:

@@ -233,9 +233,9 @@ class CanLink:
             raise DeviceVanishedError(f"{self.address}: send failed ({exc})") from None
 
     def _param_exchange(self, name: str, prm: p.Param, **fields) -> dict:
-        for _attempt in range(4):  # frames may be lost; reads and writes are idempotent
+        for timeout in p.ack_timeouts():  # frames may be lost; reads and writes are idempotent
             self._send(name, id=prm.id, **fields)
-            deadline = time.monotonic() + 0.1
+            deadline = time.monotonic() + timeout
             while (left := deadline - time.monotonic()) > 0:
                 try:
                     ans = self._answers.get(timeout=left)
@@ -248,7 +248,7 @@ class CanLink:
             self.stats_counts.retransmits += 1
         raise p.LinkError(f"{name} {prm.name}: no param_value answer on {self.address}")
 
-    def wait_heartbeat(self, timeout: float = 1.0) -> dict:
+    def wait_heartbeat(self, timeout: float = p.LINK_LOST_S) -> dict:
         with self._heartbeat:
             self._last_heartbeat = None
             if not self._heartbeat.wait_for(lambda: self._last_heartbeat is not None, timeout):
