@@ -52,8 +52,9 @@ void tdesmc_reset(struct tdesmc *c, q16_t angle, q16_t u)
 // velocity always, so that a fall and its stop cancel in z. z restarts from 0 in a
 // reversal window and in a hold (holding is the last step's: a held step does not use v,
 // and the first free step after a hold runs without the term). Out of line, and behind
-// the lead's test: the paper's form keeps its registers and pays no instruction for it. Scaling: v Q24.8 [deg/s^2], z and velocity Q16.16 [deg/s];
-// gain <= 2^26 times z < 2^31 fits int64.
+// the lead's test: the paper's form keeps its registers and pays no instruction for it.
+// Scaling and overflow: v Q24.8 [deg/s^2], z and velocity Q16.16 [deg/s]; the gain
+// (<= 2^26) times z (< 2^31) fits int64.
 static __attribute__((noinline)) q8_t ivf_step(struct tdesmc *c, q8_t v, q16_t velocity,
                                                uint8_t reversing)
 {

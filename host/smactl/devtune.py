@@ -133,9 +133,9 @@ class Bench:
         a ramp in open loop to the hold current and a hold at it. A reheat by a closed
         loop overshoots and reverses, and a candidate in a limit cycle then fell into one
         cycle or another (1.36 or 1.8-2.2 deg^2, 1.9 in-process) in a third of its runs;
-        after this one in 1 of 9. The hold current comes from the device's own gains holding the start
-        once, and is corrected by each reheat's angle; it never exceeds i2t_continuous, so
-        the heat integral cannot grow."""
+        after this one in 1 of 9. The hold current comes from the device's own gains
+        holding the start once, and is corrected by each reheat's angle; it never exceeds
+        i2t_continuous, so the heat integral cannot grow."""
         dev = self.dev
         if self.i_hold is None:
             self.i_hold = self._closed_loop_hold_current()
