@@ -16,6 +16,7 @@ import _thread
 import json
 import signal
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -241,3 +242,31 @@ def test_open_loop_limits_are_enforced_by_the_device():
             frames.append(c.wait_telemetry(lambda t: True, timeout=2.0))
         assert frames[-1].values["fault"] == 1 << p.FAULTS.index("link_lost")
         assert frames[-1].values["u"] == 0
+
+
+def test_the_link_is_kept_alive_while_the_second_phase_is_planned(tmp_path, monkeypatch):
+    """The plan between the two phases, slowed to 30 000 device ticks as on a loaded host,
+    with the watchdog at 10 000: the programme goes on into its second phase. Mutation
+    tried: the plan computed with no heartbeats meanwhile (the device faults link_lost at
+    the phase change, as it did against the real-time SITL under load with a 2 s
+    watchdog)."""
+    plan, seen = characterize._branches, []
+
+    def slow_plan(*args):
+        until = seen[-1] + 30000
+        while seen[-1] < until:
+            time.sleep(0.01)
+        return plan(*args)
+
+    monkeypatch.setattr(characterize, "_branches", slow_plan)
+    first = characterize.first_programme(1.9).ticks
+    with paced_device(perturbed(), **{**DEVICE, "link_timeout_ms": 10000}) as dev:
+        def stop_in_the_second_phase(t):
+            seen.append(t.tick)
+            if t.tick > seen[0] + first + 40000:
+                dev.cancel("second phase reached")
+
+        dev.subscribe(stop_in_the_second_phase)
+        with pytest.raises(api.CancelledError, match="second phase reached"):
+            characterize.run_device(dev, tmp_path / "char")
+        assert dev.status()["faults"] == []

@@ -11,6 +11,7 @@ summary's numbers come from that log only (docs/characterize.md).
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import contextlib
 import copy
 import itertools
@@ -567,12 +568,22 @@ def run_device(dev, out: pathlib.Path, max_current: float | None = None) -> dict
             dev.arm()
         start_tick = dev.start() + 1  # the first tick that plays the programme
         play(dev, prog.currents(), rec, start_tick, progress)
-        u, theta = rec.since(start_tick)
-        major = _segment(prog.segments, "major_loop")
-        # Lag-compensated with the prior wire's time constant until the decays measure it.
-        plan = _branches(u[major], _smooth(theta)[major],
-                         float(np.median(theta[_segment(prog.segments, "rest")])),
-                         thermal_time_constant(priors.plant))
+
+        def plan_second_phase() -> dict:
+            u, theta = rec.since(start_tick)
+            major = _segment(prog.segments, "major_loop")
+            # Lag-compensated with the prior wire's time constant until the decays measure it.
+            return _branches(u[major], _smooth(theta)[major],
+                             float(np.median(theta[_segment(prog.segments, "rest")])),
+                             thermal_time_constant(priors.plant))
+
+        # The analysis takes seconds on a loaded host: heartbeats go on meanwhile, or the
+        # device's link watchdog (500 ms by default) ends the programme here.
+        with concurrent.futures.ThreadPoolExecutor(1) as pool:
+            planned = pool.submit(plan_second_phase)
+            while not planned.done():
+                dev.keepalive(api.HEARTBEAT_S / 2)
+            plan = planned.result()
         first_ticks = prog.ticks
         second_programme(prog, top, plan)
         bar.total = round(prog.ticks / CTRL_RATE_HZ)
