@@ -14,19 +14,8 @@ from smactl import closed_loop, tune
 
 
 def _default_x() -> np.ndarray:
-    return tune.tdesmc_coordinates(closed_loop.DEFAULT_TDESMC)
-
-
-def test_the_velocity_feedback_is_off_on_half_its_coordinate_and_log_scaled_above():
-    """Mutation tried: ivf_gain back to a linear [0, 10] (the swarm then starts 15 of 16
-    particles at a gain that costs low speed)."""
-    x = tune.tdesmc_coordinates(closed_loop.DEFAULT_TDESMC)
-    assert np.allclose(x, tune.tdesmc_coordinates(tune.tdesmc_gains_of(x, {})))
-    k = [n for n, *_ in tune.TDESMC_DIMENSIONS].index("ivf_gain")
-    gains = [tune.tdesmc_gains_of(np.where(np.arange(len(x)) == k, c, x), {})["ivf_gain"]
-             for c in (-1.0, -0.3, 0.0, 0.5, 1.0)]
-    assert gains[:3] == [0.0, 0.0, 0.0]
-    assert gains[3] == pytest.approx(np.sqrt(0.01 * 10.0)) and gains[4] == pytest.approx(10.0)
+    g = closed_loop.DEFAULT_TDESMC
+    return np.array([np.log10(g[n]) if log else g[n] for n, _lo, _hi, log in tune.TDESMC_DIMENSIONS])
 
 
 def test_cost_is_the_worst_ratio_over_the_speeds_and_the_load_case():

@@ -112,44 +112,14 @@ class _MbarRun:
 # with the measurement chain of docs/measurement-chain.md fixed, on the RMS errors of the
 # three trajectories and the load case as ratios to the PSO-PID's, with a hold test and the
 # m-bar rule as a constraint (input noise on mid at most NOISE_THRESHOLD_A). Dimensions: name,
-# lower, upper, scale: "lin", "log", or "off_log" (0 on the lower half of the coordinate
-# [-1, 1], lower..upper on a log scale above it). ivf_gain (the ideal velocity feedback, 0
-# in the shipped default) is for plants whose load step drives the TDE to the current
-# limit, and costs low speed from 1 /s up: searched linearly over [0, 10], 15 of 16
-# particles started above 1 and the swarm stayed there (friction_2x 1.07x the PID, 0.50x
-# without the dimension), so half its space is off.
+# lower, upper, searched on a log scale; ivf_gain (the ideal velocity feedback, 0 in the
+# shipped default) for plants whose load step drives the TDE to the current limit.
 TDESMC_DIMENSIONS = (
-    ("lambda1", 1.0, 1000.0, "log"), ("lambda2", 0.01, 20.0, "log"), ("k", 0.1, 20.0, "log"),
-    ("mbar", 1e-5, 1.95e-3, "log"), ("ff_current", 0.0, 0.5, "lin"),
-    ("ff_velocity", 0.3, 100.0, "log"), ("ff_lead", 0.0, 1.0, "lin"),
-    ("ivf_gain", 0.01, 10.0, "off_log"),
+    ("lambda1", 1.0, 1000.0, True), ("lambda2", 0.01, 20.0, True), ("k", 0.1, 20.0, True),
+    ("mbar", 1e-5, 1.95e-3, True), ("ff_current", 0.0, 0.5, False),
+    ("ff_velocity", 0.3, 100.0, True), ("ff_lead", 0.0, 1.0, False),
+    ("ivf_gain", 0.0, 10.0, False),
 )
-
-
-def _coordinate_bounds(lo: float, hi: float, scale: str) -> tuple[float, float]:
-    return {"lin": (lo, hi), "log": (np.log10(lo), np.log10(hi)), "off_log": (-1.0, 1.0)}[scale]
-
-
-def _coordinate(value: float, lo: float, hi: float, scale: str) -> float:
-    if scale == "log":
-        return float(np.log10(value))
-    if scale == "off_log":
-        return 0.0 if value <= 0 else float(np.log(value / lo) / np.log(hi / lo))
-    return float(value)
-
-
-def _value(c: float, lo: float, hi: float, scale: str) -> float:
-    if scale == "log":
-        return float(10.0 ** c)
-    if scale == "off_log":
-        return 0.0 if c <= 0 else float(lo * (hi / lo) ** c)
-    return float(c)
-
-
-def tdesmc_coordinates(gains: Mapping[str, float]) -> np.ndarray:
-    """The law's gains -> PSO coordinates (the inverse of tdesmc_gains_of)."""
-    return np.array([_coordinate(gains[n], lo, hi, scale)
-                     for n, lo, hi, scale in TDESMC_DIMENSIONS])
 TDESMC_SEEDS = (1,)
 # The hold test, the same in the cost and in the robustness experiment: HOLD_S at each of
 # HOLD_ANGLES after the usual settle, peak-to-peak of the true angle after HOLD_SKIP_S.
@@ -205,8 +175,8 @@ def hold_pp_deg(law: str, gains: Mapping[str, float], angle: float,
 def tdesmc_gains_of(x: np.ndarray, fixed: Mapping[str, float]) -> dict[str, float]:
     """PSO coordinates -> the law's gains."""
     g = dict(fixed)
-    for (name, lo, hi, scale), c in zip(TDESMC_DIMENSIONS, x):
-        g[name] = _value(c, lo, hi, scale)
+    for (name, _lo, _hi, log), value in zip(TDESMC_DIMENSIONS, x):
+        g[name] = float(10.0 ** value) if log else float(value)
     return g
 
 
@@ -275,9 +245,9 @@ def tune_tdesmc(map_fn: Callable, seed: int, iterations: int, reference: Mapping
     reference the PSO-PID's case_rms on the same plant; one particle starting from the
     shipped default gains."""
     fixed = {**closed_loop.DEFAULT_TDESMC, **(fixed or {})}
-    lower, upper = zip(*(_coordinate_bounds(lo, hi, scale)
-                         for _n, lo, hi, scale in TDESMC_DIMENSIONS))
-    start = list(tdesmc_coordinates(fixed))
+    lower = [np.log10(lo) if log else lo for _n, lo, _hi, log in TDESMC_DIMENSIONS]
+    upper = [np.log10(hi) if log else hi for _n, _lo, hi, log in TDESMC_DIMENSIONS]
+    start = [np.log10(fixed[n]) if log else fixed[n] for n, _lo, _hi, log in TDESMC_DIMENSIONS]
 
     def batch(x: np.ndarray) -> list[float]:
         return map_fn(_TdesmcCost(fixed, params, dict(reference)), list(x))
