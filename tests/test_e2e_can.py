@@ -40,7 +40,10 @@ def test_1khz_telemetry_log_and_hold(can_device, tmp_path):
         # Overruns only counted: on a loaded machine each tick's CAN write to the pty wakes
         # the reader, the tick loses the CPU mid-work, and five such ticks in a row latched
         # the overrun fault (load average 10). The fault itself is tested in test_sitl_safety.
+        # Likewise the watchdog: a loaded host went quiet for over its default 500 ms here
+        # (a fresh-clone CI run beside two suites), and test_link_loss_over_can tests it.
         dev.params.set("overrun_limit", 0)
+        dev.params.set("link_timeout_ms", 5000)
         records = dev.subscribe()
         dev.start_telemetry(decimation=1)
         dev.hold(15.0, settle_s=1.0)
