@@ -128,14 +128,19 @@ def test_high_speed_run_is_identical_to_the_in_process_loop(high_speed):
 END_CODE_FAULTS = {"sensor_rail", "sensor_range", "sensor_jump", "stroke"}
 
 
+# The faults' tick, 5 s after start: the wire must carry its 0.5 A by then. With 1.5 s a
+# loaded host was still setting up, and the fault latched before arm (bad_state).
+FAULT_TICK = 5000
+
+
 @pytest.mark.parametrize("fault, expected, hw_cause", [
-    ({"fail_read": 1500}, {"hardware"}, 1),  # HW_ADC
-    ({"fail_write": 1500}, {"hardware"}, 2),  # HW_DAC
-    ({"code_at": "1500:0"}, END_CODE_FAULTS, 0),
-    ({"code_at": "1500:16383"}, END_CODE_FAULTS, 0),
+    ({"fail_read": FAULT_TICK}, {"hardware"}, 1),  # HW_ADC
+    ({"fail_write": FAULT_TICK}, {"hardware"}, 2),  # HW_DAC
+    ({"code_at": f"{FAULT_TICK}:0"}, END_CODE_FAULTS, 0),
+    ({"code_at": f"{FAULT_TICK}:16383"}, END_CODE_FAULTS, 0),
 ])
 def test_io_and_sensor_faults_latch_with_the_dac_at_zero(tmp_path, fault, expected, hw_cause):
-    """Tick 1500 comes 1.5 s after start, when the wire carries 0.5 A. Codes 0 and 16383 are
+    """FAULT_TICK comes when the wire carries 0.5 A. Codes 0 and 16383 are
     the ones comedi_to_phys turns into NaN (test_double_applies_comedis_rules). board.hw_cause
     names the converter that failed (io_failed without its cause bit fails this)."""
     log = tmp_path / "ao.log"
