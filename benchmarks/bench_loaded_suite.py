@@ -8,7 +8,7 @@ Run: .venv/bin/python benchmarks/bench_loaded_suite.py [--runs 10] [--stress 2] 
 run is `pytest -q tests` with its output in DIR/run_K.log, and one line per run (result,
 wall time, load average) goes to stdout and DIR/summary.txt. It stops at the first failed
 run. Not a test: how long a loaded suite takes depends on the machine. The README's
-"Benchmarks" section quotes it.
+"Benchmarks" section says where the check stands.
 """
 
 from __future__ import annotations

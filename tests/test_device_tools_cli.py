@@ -59,7 +59,6 @@ class Relay:
         self.path = os.ttyname(self.slave)
         self.queue = bytearray()
         self.frames, self.on_telemetry = p.FrameReader(), on_telemetry
-        self.pending = struct.pack("i", 0)
         self.next_write = 0.0
         self.closed = False
         self.thread = threading.Thread(target=self._run, daemon=True)
@@ -67,7 +66,7 @@ class Relay:
 
     def _room(self) -> int:
         """Bytes the CLI's pty may take now: its unread input is kept below PTY_MAX."""
-        unread = struct.unpack("i", fcntl.ioctl(self.slave, termios.FIONREAD, self.pending))[0]
+        unread = struct.unpack("i", fcntl.ioctl(self.slave, termios.FIONREAD, bytes(4)))[0]
         return PTY_MAX - unread
 
     def _run(self) -> None:
