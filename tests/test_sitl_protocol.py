@@ -36,6 +36,35 @@ def test_tcp_transport():
         assert c.command("heartbeat")["state"] == p.STATES.index("disarmed")
 
 
+def test_a_tcp_host_that_fell_behind_is_a_uarts_worth_behind():
+    """A host that stopped reading 1 kHz telemetry over TCP while the device ran 10 000
+    ticks (tick_gate), about 800 kB of frames: the device keeps at most about a UART's
+    worth queued and drops (and counts) the rest, and the host's port reports the whole
+    backlog unread, so it is taken in one read and the next ack is not seconds late.
+
+    Mutations tried: SO_SNDBUF not set on the device's socket (linux/serial.c) fails the
+    backlog's bound; pyserial's own socket:// in_waiting (at most 1, one byte per read)
+    fails the single read.
+    """
+    with gated_sitl("--uart", "tcp:0") as (s, gate):
+        c = s.client()
+        c.set("telem_decimation", 1)
+        gate.hold()
+        gate.run_while(c.set, "telem_signals", (1 << len(p.SIGNALS)) - 1)
+        c.close()  # nobody reads from here on
+        gate.run(10000)
+        unread = c.port.in_waiting
+        backlog = len(c.port.read(unread))
+        assert backlog == unread > 50_000
+        while chunk := c.port.read(c.port.in_waiting or 1):  # the rest, until 50 ms of quiet
+            backlog += len(chunk)
+        assert backlog < 250_000
+        c2 = p.Client(c.port)
+        c2.device_schema = c.device_schema
+        assert gate.run_while(c2.command, "heartbeat")["state"] == p.STATES.index("disarmed")
+        c2.close()
+
+
 def test_parameter_writes_are_validated(sitl):
     c = sitl.client()
     lam = p.PARAMS["lambda1"]

@@ -17,9 +17,8 @@ import subprocess
 import tempfile
 from typing import Self
 
-import serial
-
 from smactl.protocol import Client
+from smactl.transport import open_port
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SITL = ROOT / "build" / "native" / "sitl"
@@ -101,7 +100,7 @@ class Sitl:
 
     def client(self, connect: bool = True) -> Client:
         exclusive = {} if self.uart.startswith("socket://") else {"exclusive": True}
-        c = Client(serial.serial_for_url(self.uart, timeout=0.05, **exclusive))
+        c = Client(open_port(self.uart, **exclusive))
         self.clients.append(c)
         if connect:
             c.connect()

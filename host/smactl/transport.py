@@ -9,7 +9,9 @@ records and hands each to `on_telemetry` in that thread; commands block the call
 
 from __future__ import annotations
 
+import array
 import dataclasses
+import functools
 import queue
 import threading
 import time
@@ -75,14 +77,40 @@ class LinkStats:
     device: dict = field(default_factory=dict)
 
 
+def open_port(address: str, **options):
+    """A pyserial port for a device path or URL (timeout 50 ms). A socket:// port reports
+    every unread byte in in_waiting: pyserial's says at most 1, and reading 1 byte per call
+    caps the link at about 2500 telemetry records a second, so a host that fell behind
+    1 kHz telemetry (a loaded machine) never caught up and its acks came seconds late."""
+    import serial
+
+    if address.startswith("socket://"):
+        return _socket_port()(address, timeout=0.05, **options)
+    return serial.serial_for_url(address, timeout=0.05, **options)
+
+
+@functools.cache
+def _socket_port():
+    import fcntl
+    import termios
+
+    from serial.urlhandler.protocol_socket import Serial
+
+    class SocketPort(Serial):
+        @property
+        def in_waiting(self) -> int:
+            unread = array.array("i", [0])
+            fcntl.ioctl(self._socket, termios.FIONREAD, unread)
+            return unread[0]
+
+    return SocketPort
+
+
 def _open_serial(address: str):
     import serial
 
-    url = "://" in address
     try:
-        if url:
-            return serial.serial_for_url(address, timeout=0.05)
-        return serial.Serial(address, timeout=0.05, exclusive=True)
+        return open_port(address, **({} if "://" in address else {"exclusive": True}))
     except serial.SerialException as exc:
         text = str(exc)
         if "exclusively lock" in text or "Resource temporarily unavailable" in text:

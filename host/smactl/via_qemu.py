@@ -26,6 +26,7 @@ import serial
 
 from smactl import via_sitl
 from smactl.protocol import Client
+from smactl.transport import open_port
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 PIL_IMAGE = ROOT / "build" / "stm32f4" / "pil.elf"
@@ -75,7 +76,7 @@ class Qemu:
         deadline = time.monotonic() + CONNECT_S
         while True:
             try:
-                return serial.serial_for_url(self.uart, timeout=0.05)
+                return open_port(self.uart)
             except serial.SerialException:
                 if self.proc.poll() is not None or time.monotonic() > deadline:
                     self.stop()

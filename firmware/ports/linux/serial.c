@@ -13,6 +13,10 @@
 #include "linux.h"  // linux_serial_*
 
 enum { RX_SIZE = 4096, TX_SIZE = 16384 };
+// A UART's host holds a few kilobytes unread; a TCP socket would queue megabytes, and a host
+// that fell behind would then see its acks seconds late behind old telemetry. With the
+// kernel's share kept small, a slow host loses telemetry (counted) as on a UART instead.
+static const int TCP_SEND_BUFFER = 4096;
 static uint8_t rx[RX_SIZE], tx[TX_SIZE];
 static uint16_t rx_len, rx_pos;
 static uint32_t tx_len;
@@ -71,6 +75,7 @@ static void accept_host(void)
         close(fd);
     fd = c;
     setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+    setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &TCP_SEND_BUFFER, sizeof TCP_SEND_BUFFER);
     set_nonblock(fd);
 }
 
