@@ -70,3 +70,30 @@ def test_load_rise_beyond_its_target_is_a_hard_constraint():
     hold_pp = max(tune.hold_pp_deg("tdesmc", g, a, params) for a in tune.HOLD_ANGLES)
     worst = max(0.01, 0.5 * own["load"] / (1.3 * own["mid"]))
     assert cost == pytest.approx(worst + tune.load_rise_penalty(rise) + hold_pp / 0.1, abs=1e-9)
+
+
+@pytest.mark.parametrize("gamma_cost, want_off", [
+    # Best with the feedback off, and a worse basin with it on (Γ = 8): off wins.
+    (lambda gamma: 0.0 if gamma == 0.0 else 0.2 + 0.3 * abs(gamma - 8.0) / 8.0, True),
+    (lambda gamma: 0.0 if gamma == 0.0 else -0.5 + 0.05 * abs(gamma - 5.0), False),
+])
+def test_the_rule_keeps_the_better_of_the_feedback_off_and_on_swarms(monkeypatch, gamma_cost,
+                                                                     want_off):
+    """tune_tdesmc on a stand-in cost in which the best lambda1 depends on whether the
+    feedback is on (100 off, 10 on), plus gamma_cost of Γ: the swarm with Γ held at 0
+    finds the first optimum, the eight-gain swarm the second. Mutations tried: only the
+    eight-gain swarm fails the first case (with PSO seeds 2-5 it settles in the Γ = 8
+    basin; seed 1 found Γ = 0 through the box's clip), only the Γ-off swarm the second."""
+    def stand_in(x, fixed, _params, _reference, dimensions):
+        g = tune.tdesmc_gains_of(x, fixed, dimensions)
+        best_lambda1 = 2.0 if g["ivf_gain"] == 0.0 else 1.0
+        return abs(np.log10(g["lambda1"]) - best_lambda1) + gamma_cost(g["ivf_gain"])
+
+    monkeypatch.setattr(tune, "tdesmc_cost", stand_in)
+    steps = []
+    gains, result = tune.tune_tdesmc(lambda f, xs: [f(x) for x in xs], 2, 20, {},
+                                     progress=lambda k, best: steps.append(k))
+    assert (gains["ivf_gain"] == 0.0) == want_off
+    assert result.best_cost < (0.1 if want_off else -0.4)
+    assert gains["lambda1"] == pytest.approx(100.0 if want_off else 10.0, rel=0.25)
+    assert len(steps) == 20 * len(tune.TDESMC_SWARMS)

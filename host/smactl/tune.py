@@ -120,6 +120,13 @@ TDESMC_DIMENSIONS = (
     ("ff_velocity", 0.3, 100.0, True), ("ff_lead", 0.0, 1.0, False),
     ("ivf_gain", 0.0, 10.0, False),
 )
+# The rule runs two swarms and keeps the better tuning: one with the velocity feedback off
+# (the paper's law plus the reversal feed-forward and lead) and one over all eight gains.
+# The best other gains differ with the feedback off and on, and one swarm over all eight
+# settles in whichever basin it finds first: on friction_2x it ended at Γ = 3.2 and 1.07 of
+# the PID's RMS at high speed, where the seven-gain search had found 0.50; with Γ
+# log-scaled it found that one and lost two others (docs/control.md).
+TDESMC_SWARMS = ((TDESMC_DIMENSIONS[:-1], {"ivf_gain": 0.0}), (TDESMC_DIMENSIONS, {}))
 TDESMC_SEEDS = (1,)
 # The hold test, the same in the cost and in the robustness experiment: HOLD_S at each of
 # HOLD_ANGLES after the usual settle, peak-to-peak of the true angle after HOLD_SKIP_S.
@@ -172,10 +179,11 @@ def hold_pp_deg(law: str, gains: Mapping[str, float], angle: float,
     return float(np.ptp(r["theta_true"][round(HOLD_SKIP_S * closed_loop.CTRL_RATE_HZ):]))
 
 
-def tdesmc_gains_of(x: np.ndarray, fixed: Mapping[str, float]) -> dict[str, float]:
-    """PSO coordinates -> the law's gains."""
+def tdesmc_gains_of(x: np.ndarray, fixed: Mapping[str, float],
+                    dimensions=TDESMC_DIMENSIONS) -> dict[str, float]:
+    """PSO coordinates on dimensions -> the law's gains (the others from fixed)."""
     g = dict(fixed)
-    for (name, _lo, _hi, log), value in zip(TDESMC_DIMENSIONS, x):
+    for (name, _lo, _hi, log), value in zip(dimensions, x, strict=True):
         g[name] = float(10.0 ** value) if log else float(value)
     return g
 
@@ -204,13 +212,13 @@ def load_rise_penalty(rise: float) -> float:
 
 
 def tdesmc_cost(x: np.ndarray, fixed: Mapping[str, float], params: RigParams | None,
-                reference: Mapping[str, float]) -> float:
+                reference: Mapping[str, float], dimensions=TDESMC_DIMENSIONS) -> float:
     """The worst over COST_CASES of the RMS error over reference[case] (the PSO-PID's RMS on
     the same plant) and of the load rise in the same scale (LOAD_RISE_MAX above), plus
     load_rise_penalty, plus the worst peak-to-peak of the hold test (hold_pp_deg at each of HOLD_ANGLES) over
     HOLD_TARGET_DEG, plus NOISE_PENALTY_PER_A per A of input noise on mid above the m-bar
-    rule's threshold."""
-    g = tdesmc_gains_of(x, fixed)
+    rule's threshold. x holds the coordinates of dimensions."""
+    g = tdesmc_gains_of(x, fixed, dimensions)
     ratios, noise, rise_penalty = [], 0.0, 0.0
     for seed in TDESMC_SEEDS:
         rms = {}
@@ -232,26 +240,31 @@ class _TdesmcCost:
     fixed: dict[str, float]
     params: RigParams | None
     reference: dict[str, float]
+    dimensions: tuple
 
     def __call__(self, x: np.ndarray) -> float:
-        return tdesmc_cost(x, self.fixed, self.params, self.reference)
+        return tdesmc_cost(x, self.fixed, self.params, self.reference, self.dimensions)
 
 
 def tune_tdesmc(map_fn: Callable, seed: int, iterations: int, reference: Mapping[str, float],
                 particles: int = 16, progress: Callable[[int, float], None] | None = None,
                 fixed: Mapping[str, float] | None = None,
                 params: RigParams | None = None) -> tuple[dict[str, float], pso.PsoResult]:
-    """The default law's rule: PSO over TDESMC_DIMENSIONS on tdesmc_cost (see above), with
-    reference the PSO-PID's case_rms on the same plant; one particle starting from the
-    shipped default gains."""
-    fixed = {**closed_loop.DEFAULT_TDESMC, **(fixed or {})}
-    lower = [np.log10(lo) if log else lo for _n, lo, _hi, log in TDESMC_DIMENSIONS]
-    upper = [np.log10(hi) if log else hi for _n, _lo, hi, log in TDESMC_DIMENSIONS]
-    start = [np.log10(fixed[n]) if log else fixed[n] for n, _lo, _hi, log in TDESMC_DIMENSIONS]
-
-    def batch(x: np.ndarray) -> list[float]:
-        return map_fn(_TdesmcCost(fixed, params, dict(reference)), list(x))
-
-    result = pso.minimise(batch, lower, upper, particles, iterations, seed, progress,
-                          initial=[start])
-    return tdesmc_gains_of(result.best, fixed), result
+    """The default law's rule: a PSO on tdesmc_cost (see above) over each of TDESMC_SWARMS,
+    the better result kept, with reference the PSO-PID's case_rms on the same plant; in
+    each swarm one particle starts from the shipped default gains. progress is called
+    after every iteration of both swarms."""
+    results = []
+    for dimensions, held in TDESMC_SWARMS:
+        swarm_fixed = {**closed_loop.DEFAULT_TDESMC, **(fixed or {}), **held}
+        cost = _TdesmcCost(swarm_fixed, params, dict(reference), dimensions)
+        lower = [np.log10(lo) if log else lo for _n, lo, _hi, log in dimensions]
+        upper = [np.log10(hi) if log else hi for _n, _lo, hi, log in dimensions]
+        start = [np.log10(swarm_fixed[n]) if log else swarm_fixed[n]
+                 for n, _lo, _hi, log in dimensions]
+        result = pso.minimise(lambda x, cost=cost: map_fn(cost, list(x)), lower, upper,
+                              particles, iterations, seed, progress, initial=[start])
+        results.append((result.best_cost, len(results),
+                        tdesmc_gains_of(result.best, swarm_fixed, dimensions), result))
+    _cost, _k, gains, result = min(results)
+    return gains, result
