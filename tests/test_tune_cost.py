@@ -30,6 +30,17 @@ def test_cost_is_the_worst_ratio_over_the_speeds_and_the_load_case():
     assert halved == pytest.approx(2.0, abs=1e-9)
 
 
+def test_cost_runs_on_the_noise_seeds_it_is_given():
+    """Against seed 2's own RMS every ratio is 1 when the cost runs on seed 2 (the shipped
+    default was tuned on seeds 1-5), and not on seed 1. Mutation tried: noise_seeds
+    ignored (the loop over TDESMC_SEEDS) fails."""
+    g = closed_loop.DEFAULT_TDESMC
+    own = tune.case_rms("tdesmc", g, seed=2)
+    on_seed_2 = tune.tdesmc_cost(_default_x(), g, None, own, noise_seeds=(2,))
+    assert on_seed_2 == pytest.approx(1.0, abs=1e-9)
+    assert tune.tdesmc_cost(_default_x(), g, None, own) != pytest.approx(1.0, abs=1e-3)
+
+
 def test_cost_holds_the_load_rise_to_its_target_in_the_tracking_scale():
     """Against a PID a hundred times worse every ratio is 0.01, and the worst is the load
     rise: 0.5 * load / (1.3 * mid), 0.5 exactly at a rise of 30 %. Mutation check: dropping
@@ -84,7 +95,7 @@ def test_the_rule_keeps_the_better_of_the_feedback_off_and_on_swarms(monkeypatch
     finds the first optimum, the eight-gain swarm the second. Mutations tried: only the
     eight-gain swarm fails the first case (with PSO seeds 2-5 it settles in the Γ = 8
     basin; seed 1 found Γ = 0 through the box's clip), only the Γ-off swarm the second."""
-    def stand_in(x, fixed, _params, _reference, dimensions):
+    def stand_in(x, fixed, _params, _reference, dimensions, _noise_seeds):
         g = tune.tdesmc_gains_of(x, fixed, dimensions)
         best_lambda1 = 2.0 if g["ivf_gain"] == 0.0 else 1.0
         return abs(np.log10(g["lambda1"]) - best_lambda1) + gamma_cost(g["ivf_gain"])

@@ -34,15 +34,16 @@ PAPER_TDESMC = {"lambda1": 8.0, "lambda2": 8.0, "k": 1.0, "mbar": 0.001,
 PLAIN_PAPER_TDESMC = {"lambda1": 8.0, "lambda2": 8.0, "k": 1.0, "mbar": 0.001,
                       "prefilter_order": 1, "delay": 1, "eta_cutoff": None}
 # The product's default law (docs/control.md): the same chain, gains tuned by
-# tune.tune_tdesmc on the shipped rig (seed 1, 40 iterations, against the PSO-PID's
-# RMS of 30 iterations), a reversal/velocity feed-forward and
-# hold-and-track at set points with the band of tune.hold_band_for. The firmware's
-# defaults (firmware/app/schema.toml) carry the same numbers.
-# Eight significant digits: the closed loop is sensitive to the last Q16.16 bit of a
-# gain (docs/control.md), so the defaults are the tuner's output, not a rounding of it.
-DEFAULT_TDESMC = {**PAPER_TDESMC, "lambda1": 21.61254, "lambda2": 0.44650299,
-                  "k": 2.0586721, "mbar": 0.00088560887, "ff_current": 0.47472122,
-                  "ff_velocity": 0.3, "ff_lead": 0.06, "hold_band": 0.04, "ivf_gain": 0.0}
+# tune.tune_tdesmc on the shipped rig (PSO seed 1, 25 iterations, its cost over noise
+# seeds 1-5, against the seed-1 PSO-PID's RMS of 30 iterations), a reversal/velocity
+# feed-forward with its lead and hold-and-track at set points with the band of
+# tune.hold_band_for. The firmware's defaults (firmware/app/schema.toml) carry the same
+# numbers. Eight significant digits: the closed loop is sensitive to the last Q16.16 bit
+# of a gain (docs/control.md), so the defaults are the tuner's output, not a rounding of it.
+DEFAULT_TDESMC = {**PAPER_TDESMC, "lambda1": 26.037815, "lambda2": 0.5945588,
+                  "k": 1.6562384, "mbar": 0.00087063149, "ff_current": 0.46833356,
+                  "ff_velocity": 0.3, "ff_lead": 0.058980987, "hold_band": 0.04,
+                  "ivf_gain": 0.0}
 DEFAULT_GAINS = {"pid": PAPER_PID, "tdesmc": PAPER_TDESMC,
                  "lsmc": {**PAPER_TDESMC, "lambda1": 10.0}}
 

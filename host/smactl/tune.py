@@ -212,15 +212,17 @@ def load_rise_penalty(rise: float) -> float:
 
 
 def tdesmc_cost(x: np.ndarray, fixed: Mapping[str, float], params: RigParams | None,
-                reference: Mapping[str, float], dimensions=TDESMC_DIMENSIONS) -> float:
+                reference: Mapping[str, float], dimensions=TDESMC_DIMENSIONS,
+                noise_seeds: tuple[int, ...] = TDESMC_SEEDS) -> float:
     """The worst over COST_CASES of the RMS error over reference[case] (the PSO-PID's RMS on
     the same plant) and of the load rise in the same scale (LOAD_RISE_MAX above), plus
     load_rise_penalty, plus the worst peak-to-peak of the hold test (hold_pp_deg at each of HOLD_ANGLES) over
     HOLD_TARGET_DEG, plus NOISE_PENALTY_PER_A per A of input noise on mid above the m-bar
-    rule's threshold. x holds the coordinates of dimensions."""
+    rule's threshold. x holds the coordinates of dimensions; the worst is over the runs
+    of every noise seed."""
     g = tdesmc_gains_of(x, fixed, dimensions)
     ratios, noise, rise_penalty = [], 0.0, 0.0
-    for seed in TDESMC_SEEDS:
+    for seed in noise_seeds:
         rms = {}
         for case in COST_CASES:
             r = run_case("tdesmc", g, case, seed, params)
@@ -241,23 +243,28 @@ class _TdesmcCost:
     params: RigParams | None
     reference: dict[str, float]
     dimensions: tuple
+    noise_seeds: tuple[int, ...]
 
     def __call__(self, x: np.ndarray) -> float:
-        return tdesmc_cost(x, self.fixed, self.params, self.reference, self.dimensions)
+        return tdesmc_cost(x, self.fixed, self.params, self.reference, self.dimensions,
+                           self.noise_seeds)
 
 
 def tune_tdesmc(map_fn: Callable, seed: int, iterations: int, reference: Mapping[str, float],
                 particles: int = 16, progress: Callable[[int, float], None] | None = None,
                 fixed: Mapping[str, float] | None = None,
-                params: RigParams | None = None) -> tuple[dict[str, float], pso.PsoResult]:
+                params: RigParams | None = None,
+                noise_seeds: tuple[int, ...] = TDESMC_SEEDS,
+                ) -> tuple[dict[str, float], pso.PsoResult]:
     """The default law's rule: a PSO on tdesmc_cost (see above) over each of TDESMC_SWARMS,
     the better result kept, with reference the PSO-PID's case_rms on the same plant; in
     each swarm one particle starts from the shipped default gains. progress is called
-    after every iteration of both swarms."""
+    after every iteration of both swarms. The shipped default was tuned with noise_seeds
+    1-5 (docs/control.md); the family's tunings use seed 1."""
     results = []
     for dimensions, held in TDESMC_SWARMS:
         swarm_fixed = {**closed_loop.DEFAULT_TDESMC, **(fixed or {}), **held}
-        cost = _TdesmcCost(swarm_fixed, params, dict(reference), dimensions)
+        cost = _TdesmcCost(swarm_fixed, params, dict(reference), dimensions, tuple(noise_seeds))
         lower = [np.log10(lo) if log else lo for _n, lo, _hi, log in dimensions]
         upper = [np.log10(hi) if log else hi for _n, _lo, hi, log in dimensions]
         start = [np.log10(swarm_fixed[n]) if log else swarm_fixed[n]

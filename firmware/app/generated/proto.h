@@ -13,7 +13,7 @@
 
 static const uint32_t FIRMWARE_VERSION = 256u; // 0.1.0
 static const uint16_t PROTOCOL_VERSION = 1u;
-static const uint32_t SCHEMA_HASH = 0x2776994cu;
+static const uint32_t SCHEMA_HASH = 0x5354d723u;
 enum { FRAME_MAX = 250, DICT_CHUNK = 192, STREAM_MAX = 48, STREAM_BUFFER = 256, TRAJ_QUEUE = 8 };
 
 enum dev_state {
@@ -202,8 +202,8 @@ extern const struct param_def param_table[PARAM_COUNT];
 // Index of the parameter with this id, or -1.
 int param_find(uint16_t id);
 
-extern const uint8_t dictionary[18133];
-enum { DICTIONARY_LEN = 18133 };
+extern const uint8_t dictionary[18140];
+enum { DICTIONARY_LEN = 18140 };
 
 // Reply under construction: the reply_* encoders fill buf and set len.
 struct reply {
