@@ -219,7 +219,7 @@ def tdesmc_cost(x: np.ndarray, fixed: Mapping[str, float], params: RigParams | N
     load_rise_penalty, plus the worst peak-to-peak of the hold test (hold_pp_deg at each of HOLD_ANGLES) over
     HOLD_TARGET_DEG, plus NOISE_PENALTY_PER_A per A of input noise on mid above the m-bar
     rule's threshold. x holds the coordinates of dimensions; the worst is over the runs
-    of every noise seed."""
+    of every noise seed (the hold test runs on seed 1)."""
     g = tdesmc_gains_of(x, fixed, dimensions)
     ratios, noise, rise_penalty = [], 0.0, 0.0
     for seed in noise_seeds:
