@@ -14,8 +14,7 @@ from smactl import closed_loop, tune
 
 
 def _default_x() -> np.ndarray:
-    g = closed_loop.DEFAULT_TDESMC
-    return np.array([np.log10(g[n]) if log else g[n] for n, _lo, _hi, log in tune.TDESMC_DIMENSIONS])
+    return np.array(tune.tdesmc_coordinates(closed_loop.DEFAULT_TDESMC))
 
 
 def test_cost_is_the_worst_ratio_over_the_speeds_and_the_load_case():

@@ -89,7 +89,8 @@ def run_robustness(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     results: dict = {"variants": {}}
-    stages = len(family) * (args.pid_iterations + len(tune.TDESMC_SWARMS) * args.tde_iterations + 2)
+    tde_stages = len(tune.TDESMC_SWARMS) * args.tde_iterations
+    stages = len(family) * (args.pid_iterations + tde_stages + 2)
     bar = tqdm(total=stages, desc="robustness", unit="it", file=sys.stderr, mininterval=1.0)
     with ProcessPoolExecutor(jobs) as pool:
         def map_fn(fn, items):

@@ -99,8 +99,7 @@ class Sitl:
         raise RuntimeError("SITL failed to start: " + self.proc.stderr.read())
 
     def client(self, connect: bool = True) -> Client:
-        exclusive = {} if self.uart.startswith("socket://") else {"exclusive": True}
-        c = Client(open_port(self.uart, **exclusive))
+        c = Client(open_port(self.uart))
         self.clients.append(c)
         if connect:
             c.connect()

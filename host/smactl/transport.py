@@ -77,16 +77,18 @@ class LinkStats:
     device: dict = field(default_factory=dict)
 
 
-def open_port(address: str, **options):
-    """A pyserial port for a device path or URL (timeout 50 ms). A socket:// port reports
-    every unread byte in in_waiting: pyserial's says at most 1, and reading 1 byte per call
-    caps the link at about 2500 telemetry records a second, so a host that fell behind
-    1 kHz telemetry (a loaded machine) never caught up and its acks came seconds late."""
+def open_port(address: str):
+    """A pyserial port for a device path (opened exclusively) or URL, timeout 50 ms. A
+    socket:// port reports every unread byte in in_waiting: pyserial's says at most 1, and
+    one byte per read let a host that fell behind 1 kHz telemetry (a loaded machine) never
+    catch up, so its acks came seconds late (benchmarks/bench_tcp_backlog.py)."""
     import serial
 
     if address.startswith("socket://"):
-        return _socket_port()(address, timeout=0.05, **options)
-    return serial.serial_for_url(address, timeout=0.05, **options)
+        return _socket_port()(address, timeout=0.05)
+    if "://" in address:
+        return serial.serial_for_url(address, timeout=0.05)
+    return serial.Serial(address, timeout=0.05, exclusive=True)
 
 
 @functools.cache
@@ -110,7 +112,7 @@ def _open_serial(address: str):
     import serial
 
     try:
-        return open_port(address, **({} if "://" in address else {"exclusive": True}))
+        return open_port(address)
     except serial.SerialException as exc:
         text = str(exc)
         if "exclusively lock" in text or "Resource temporarily unavailable" in text:

@@ -112,8 +112,8 @@ class _MbarRun:
 # with the measurement chain of docs/measurement-chain.md fixed, on the RMS errors of the
 # three trajectories and the load case as ratios to the PSO-PID's, with a hold test and the
 # m-bar rule as a constraint (input noise on mid at most NOISE_THRESHOLD_A). Dimensions: name,
-# lower, upper, searched on a log scale; ivf_gain (the ideal velocity feedback, 0 in the
-# shipped default) for plants whose load step drives the TDE to the current limit.
+# lower, upper, whether searched on a log scale; ivf_gain (the ideal velocity feedback, 0 in
+# the shipped default) for plants whose load step drives the TDE to the current limit.
 TDESMC_DIMENSIONS = (
     ("lambda1", 1.0, 1000.0, True), ("lambda2", 0.01, 20.0, True), ("k", 0.1, 20.0, True),
     ("mbar", 1e-5, 1.95e-3, True), ("ff_current", 0.0, 0.5, False),
@@ -173,10 +173,19 @@ def case_rms(law: str, gains: Mapping[str, float], seed: int = 1,
 
 
 def hold_pp_deg(law: str, gains: Mapping[str, float], angle: float,
-                params: RigParams | None = None) -> float:
+                params: RigParams | None = None, seed: int = 1) -> float:
     """Peak-to-peak [deg] of the true angle in the hold test at angle [deg]."""
-    r = closed_loop.run(law, gains, [(angle, angle, HOLD_S)], params=params)
+    r = closed_loop.run(law, gains, [(angle, angle, HOLD_S)], seed=seed, params=params)
     return float(np.ptp(r["theta_true"][round(HOLD_SKIP_S * closed_loop.CTRL_RATE_HZ):]))
+
+
+def _coordinate(value: float, log: bool) -> float:
+    return float(np.log10(value)) if log else float(value)
+
+
+def tdesmc_coordinates(gains: Mapping[str, float], dimensions=TDESMC_DIMENSIONS) -> list[float]:
+    """The law's gains on dimensions -> PSO coordinates (the inverse of tdesmc_gains_of)."""
+    return [_coordinate(gains[name], log) for name, _lo, _hi, log in dimensions]
 
 
 def tdesmc_gains_of(x: np.ndarray, fixed: Mapping[str, float],
@@ -265,12 +274,11 @@ def tune_tdesmc(map_fn: Callable, seed: int, iterations: int, reference: Mapping
     for dimensions, held in TDESMC_SWARMS:
         swarm_fixed = {**closed_loop.DEFAULT_TDESMC, **(fixed or {}), **held}
         cost = _TdesmcCost(swarm_fixed, params, dict(reference), dimensions, tuple(noise_seeds))
-        lower = [np.log10(lo) if log else lo for _n, lo, _hi, log in dimensions]
-        upper = [np.log10(hi) if log else hi for _n, _lo, hi, log in dimensions]
-        start = [np.log10(swarm_fixed[n]) if log else swarm_fixed[n]
-                 for n, _lo, _hi, log in dimensions]
+        lower = [_coordinate(lo, log) for _n, lo, _hi, log in dimensions]
+        upper = [_coordinate(hi, log) for _n, _lo, hi, log in dimensions]
         result = pso.minimise(lambda x, cost=cost: map_fn(cost, list(x)), lower, upper,
-                              particles, iterations, seed, progress, initial=[start])
+                              particles, iterations, seed, progress,
+                              initial=[tdesmc_coordinates(swarm_fixed, dimensions)])
         results.append((result.best_cost, len(results),
                         tdesmc_gains_of(result.best, swarm_fixed, dimensions), result))
     _cost, _k, gains, result = min(results)
