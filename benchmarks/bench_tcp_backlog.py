@@ -1,0 +1,57 @@
+"""A TCP host that fell behind: the next ack's latency after a pause in reading, by port kind.
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+
+Run: .venv/bin/python benchmarks/bench_tcp_backlog.py [--pause 10]. The real-time SITL
+streams every signal at 1 kHz over `--uart tcp:0`; the host reads nothing for --pause
+seconds, then asks for an ack, once through pyserial's own socket:// port (in_waiting at
+most 1, so one byte per read) and once through transport.open_port's. The README's
+"Benchmarks" section quotes it. Not a test: the figures depend on the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import serial
+from smactl import protocol as p
+from smactl.sitl import Sitl
+from smactl.transport import open_port
+
+PORTS = {"pyserial socket://": lambda url: serial.serial_for_url(url, timeout=0.05),
+         "transport.open_port": open_port}
+
+
+def ack_after_pause(s: Sitl, open_fn, pause_s: float) -> tuple[float, int]:
+    """Seconds from the command to its ack, and telemetry records taken before it."""
+    port = open_fn(s.uart)  # the SITL serves the newest host; nobody reads it yet
+    time.sleep(pause_s)
+    client = p.Client(port)
+    start = time.monotonic()
+    client.command("identify", offset=0)
+    took = time.monotonic() - start
+    queued = client.telemetry.qsize()
+    client.close()
+    port.close()
+    return took, queued
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--pause", type=float, default=10.0, help="seconds without reading")
+    args = ap.parse_args()
+    with Sitl("--realtime", "--uart", "tcp:0") as s:
+        c = s.client()
+        c.set("link_timeout_ms", 0)
+        c.set("telem_decimation", 1)
+        c.set("telem_signals", (1 << len(p.SIGNALS)) - 1)
+        for name, open_fn in PORTS.items():
+            took, queued = ack_after_pause(s, open_fn, args.pause)
+            print(f"{name}: ack {took:.3f} s after a {args.pause:g} s pause, "
+                  f"behind {queued} telemetry records")
+
+
+if __name__ == "__main__":
+    main()
