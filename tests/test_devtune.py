@@ -84,26 +84,45 @@ def test_pid_pso_on_the_device_reaches_the_in_process_cost_for_the_same_budget(p
     """Gains are judged on the mean in-process cost over JUDGE_SEEDS. A 16-run PSO's
     result is a draw: which of two close candidates ranks first turns on the noise of
     the runs, and that decides where the swarm goes. The in-process PSO on seed 1 alone
-    is its luckiest draw (1.271 deg^2, the least of 24 noise seeds; mean 1.29, up to
-    1.38), so the device's PSO is held to the mean in-process draw (REF_PSOS of them,
-    each run with noise of its own). Before the restart was timed by the device (a
-    stop/start round trip at 0 A first) a slow-settling candidate cost 1.34 on the
-    device against 1.97 in-process and the PSO ended at 1.969 once."""
+    is a lucky draw (1.271 deg^2), so the device's PSO is held to the in-process PSOs
+    whose every run has noise of its own (REF_PSOS of them). Over 2 000 such draws
+    (benchmarks/bench_pso_draws.py) the cost is 1.307 on average, 1.435 at the 99th percentile and 1.470 at worst (1.125
+    times the average, the swarm in the basin near kp 9.4, ki 1.1, kd 0.41); 1.05 % of
+    draws lie beyond 1.10 times the average of eight, and the device's PSO landed there
+    once in about 28 suites. So the device's draw is held within 10 % of the worst of
+    the eight in-process draws, and its runs are checked one by one against the
+    in-process runs of the same gains (the next test). Before the restart was timed by
+    the device (a stop/start round trip at 0 A first) a slow-settling candidate cost
+    1.34 on the device against 1.97 in-process and the PSO ended at 1.969 once."""
     gains, result, measured, _, seen = pid_tuned
     refs = [in_process_pso(1000 + BUDGET * k) for k in range(REF_PSOS)]
     x = [gains["pid_kp"], gains["pid_ki"], gains["pid_kd"]]
     got = in_process_cost(x, JUDGE_SEEDS)
     draws = [in_process_cost(r, JUDGE_SEEDS) for r in refs]
-    want = float(np.mean(draws))
     print(f"PSO {BUDGET} runs: device gains {np.round(x, 4)} cost {got:.4f} over seeds "
           f"{JUDGE_SEEDS} (device estimate {result.best_cost:.4f}); in-process PSOs "
-          f"{want:.4f} on average ({min(draws):.4f}-{max(draws):.4f}): "
-          f"{got / want:.3f} times")
+          f"{np.mean(draws):.4f} on average ({min(draws):.4f}-{max(draws):.4f}): "
+          f"{got / max(draws):.3f} times the worst")
     assert measured == BUDGET and [k for k, _ in seen] == list(range(1, BUDGET + 1))
-    assert got <= 1.10 * want
+    assert got <= 1.10 * max(draws)
     assert result.best_cost == pytest.approx(got, rel=0.10)  # the device's own estimate
     bests = [b for _, b in seen]
     assert bests == sorted(bests, reverse=True) and bests[-1] == result.best_cost
+
+
+def test_each_device_run_costs_what_the_in_process_run_of_its_gains_costs(pid_tuned):
+    """The PSO's runs, paired: each candidate's device cost against closed_loop.run's
+    with the same gains and a noise seed of its own. Eight repeats of two candidates
+    gave device 1.446 +- 0.032 and 1.304 +- 0.023 deg^2 against in-process 1.446 +-
+    0.036 and 1.300 +- 0.028: a ratio spreads about 3 %, the median of 16 about 0.9 %.
+    Mutation tried: every device cost 5 % high fails it (median 1.045). Shifts of about
+    2 % (a 1.5 s settle in place of 15 s, the noise variance not subtracted, no cooling
+    wait before the reheat) are within its resolution and pass."""
+    _, _, _, state, _ = pid_tuned
+    runs = json.loads(state.read_text())["runs"]
+    ratios = [cost / in_process_cost(x, (2000 + k,)) for k, (*x, cost) in enumerate(runs)]
+    print(f"device / in-process cost per run: {np.round(ratios, 3)}")
+    assert len(ratios) == BUDGET and 0.97 <= float(np.median(ratios)) <= 1.03
 
 
 def test_the_candidate_restart_is_timed_by_the_device_not_the_host():
