@@ -143,6 +143,16 @@ def test_fit_measures_the_converter_lag(fitted):
     assert lag["standard_error_s"] < 1e-3
 
 
+def test_the_summary_reports_the_fitted_converter_lag(record, fitted):
+    """characterize fits the record itself for summary.json's converter_lag_s: the
+    same measurement as `smactl fit`, written into the summary on disk."""
+    out, summary, _ = record
+    on_disk = json.loads((out / "summary.json").read_text())
+    lag = fitted[1]["converter_lag"]
+    assert on_disk["converter_lag_s"] == summary["converter_lag_s"] == lag["value_s"]
+    assert on_disk["converter_lag_standard_error_s"] == lag["standard_error_s"]
+
+
 def mean_pid_rms(params: RigParams | None) -> float:
     """The paper's PID on mid speed, RMS error averaged over noise seeds 1-8.
 
@@ -164,6 +174,25 @@ def test_fitted_plant_reproduces_the_mid_speed_pid_run(fitted):
     # 0.3 % of the truth gave 0.856-0.912 deg against 0.953 (half the priors' distance
     # failed in two of three loaded runs).
     assert abs(got - want) < abs(prior - want)
+
+
+def test_a_stop_signal_during_the_lag_fit_ends_it_at_once(record):
+    """The fit after the programme (about 40 s) does not hold up a stop: the device is
+    already at zero current, so the command ends with the fit still running in its
+    daemon thread. Mutation tried: waiting for the fit (worker.join()) fails it."""
+    summary, u, theta = characterize.load_characterization(record[0])
+
+    class Device:
+        cancelled = None
+
+    dev = Device()
+    threading.Timer(0.2, lambda: setattr(dev, "cancelled", "stopped by SIGINT")).start()
+    before = set(threading.enumerate())
+    with pytest.raises(api.CancelledError, match="SIGINT"):
+        characterize._fitted_converter_lag(dev, summary, u, theta, summary["segments"],
+                                           RigParams.from_file())
+    fitting = [t for t in threading.enumerate() if t not in before]
+    assert len(fitting) == 1 and fitting[0].daemon  # the fit lives on, unwaited for
 
 
 @pytest.mark.parametrize("stop", ["interrupt", "cancel"])

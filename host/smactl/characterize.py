@@ -18,6 +18,7 @@ import itertools
 import json
 import pathlib
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -396,8 +397,7 @@ def analyse(u: np.ndarray, theta_raw: np.ndarray, segments, deg_per_count: float
            "hysteresis_width_a": b["heating_mid_a"] - b["cooling_mid_a"],
            "cooling_time_constant_s": tau, "steps": steps,
            "converter_lag_s": None,
-           "converter_lag_note": "needs the plant's own onset after each lag step: "
-                                 "`smactl fit` estimates it with the fitted plant",
+           "converter_lag_note": "not measured: the fit that measures it did not finish",
            "currents_lag_compensated": tau is not None}
     if tau is not None:
         # Temperature from the first-order thermal model: the measured tau and the prior
@@ -605,7 +605,46 @@ def run_device(dev, out: pathlib.Path, max_current: float | None = None) -> dict
     summary["lost_records"] = lost
     (out / SUMMARY_NAME).write_text(json.dumps(summary, indent=2) + "\n")
     _device_plot(out, u, theta, prog.segments)
+    summary.update(_fitted_converter_lag(dev, summary, u, theta, prog.segments, priors))
+    (out / SUMMARY_NAME).write_text(json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def _fitted_converter_lag(dev, summary: dict, u, theta, segments, priors: RigParams) -> dict:
+    """converter_lag_s and its standard error, measured as `smactl fit` does with the
+    plant fitted to this record (the prior plant's own onset differs from the device's
+    by more than the lag: on a record with a 4 ms lag it gives 0 ms, at the grid's edge).
+    The device is disarmed at zero current by now. The fit runs in a daemon thread, so a
+    stop signal ends the command at once, the summary written (converter_lag_s null)."""
+    from smactl import api, fit
+
+    print("fitting the plant to the record for the converter lag", file=sys.stderr)
+    outcome: list = []
+
+    def work() -> None:
+        try:
+            outcome.append(fit.fit_record({**summary, "segments": segments}, u, theta,
+                                          priors, "the record"))
+        except Exception as exc:  # noqa: BLE001 - raised again in the waiting thread
+            outcome.append(exc)
+
+    worker = threading.Thread(target=work, daemon=True)
+    worker.start()
+    while worker.is_alive():
+        worker.join(0.1)
+        if dev.cancelled is not None:
+            raise api.CancelledError(dev.cancelled)
+    (result,) = outcome
+    if isinstance(result, fit.FitError):
+        return {"converter_lag_note": f"not measured: {result}"}
+    if isinstance(result, Exception):
+        raise result
+    lag = result[1]["converter_lag"]
+    if lag is None:
+        return {"converter_lag_note": "not measured: the record has no lag steps"}
+    return {"converter_lag_s": lag["value_s"],
+            "converter_lag_standard_error_s": lag["standard_error_s"],
+            "converter_lag_note": "with the plant fitted to this record, as `smactl fit`"}
 
 
 def load_log(directory: pathlib.Path, summary: dict) -> tuple[np.ndarray, np.ndarray, int]:
@@ -673,7 +712,9 @@ def _characterize_device(args) -> int:
           f"{s['cooling']['start_a']:.3f}-{s['cooling']['end_a']:.3f} A; hysteresis "
           f"{s['hysteresis_width_a']:.3f} A; cooling tau "
           + (f"{s['cooling_time_constant_s']:.2f} s" if s["cooling_time_constant_s"] else "n/a")
-          + f"; noise {s['noise_counts_rms']:.1f} counts; lost {s['lost_records']}")
+          + f"; noise {s['noise_counts_rms']:.1f} counts; converter lag "
+          + (f"{s['converter_lag_s'] * 1000:.2f} ms" if s["converter_lag_s"] is not None
+             else "n/a") + f"; lost {s['lost_records']}")
     print(f"wrote {out / LOG_NAME}, {out / SUMMARY_NAME} and figures in {out}/",
           file=sys.stderr)
     return 0

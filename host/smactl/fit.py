@@ -176,6 +176,13 @@ def standard_errors(jac: np.ndarray, variance: float) -> np.ndarray:
 def fit(directory: str | pathlib.Path, prior: RigParams | None = None) -> tuple[RigParams, dict]:
     """The fitted parameters and a report (values, standard errors, residuals)."""
     summary, u, theta = characterize.load_characterization(directory)
+    return fit_record(summary, u, theta, prior, directory)
+
+
+def fit_record(summary: dict, u: np.ndarray, theta: np.ndarray, prior: RigParams | None,
+               directory: str | pathlib.Path) -> tuple[RigParams, dict]:
+    """fit() on a record in memory: summary (segments as (name, start, end)), the
+    per-tick current and raw angle; directory names it in errors and the report."""
     prior = prior or RigParams.from_file()
     names = list(FITTED)
     rejected: dict[str, str] = {}
