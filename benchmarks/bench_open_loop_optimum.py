@@ -1,0 +1,78 @@
+"""How good any law could be: the wire current optimised open loop, the plant known, against the PSO-PID and the default TDE-HTSMC.
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+
+Run: .venv/bin/python benchmarks/bench_open_loop_optimum.py [--variant reversal_slope]
+[--trajectory high] [--knot-ms 50]. The current is piecewise linear with a knot every
+--knot-ms, within 0 to 2 A, and L-BFGS-B minimises the MSE of the true angle against the
+reference, the noise-free plant started on its heating branch at the start angle. No
+causal law does better than this with the same plant and no noise, but the optimiser can
+stop in a local minimum: the figure is what a current can reach, not a floor. The closed
+loops are closed_loop.run on seed 1 (the PSO-PID tuned on the variant as `experiment
+robustness` tunes it). docs/control.md quotes it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+from scipy.optimize import minimize
+
+from smactl import closed_loop, tune
+from smactl.plant import Plant, RigParams, load_variant, variant_files
+
+I_MAX_A = 2.0
+PID_ITERATIONS = 20  # as `experiment robustness`
+
+
+def optimum_rms(params: RigParams, reference: np.ndarray, knot_ticks: int,
+                start: np.ndarray) -> tuple[float, int]:
+    n = reference.size
+    knots = np.arange(0, n + knot_ticks, knot_ticks)
+
+    def mse(z: np.ndarray) -> float:
+        plant = Plant(params)
+        plant.set_equilibrium(float(reference[0]))
+        theta = plant.run(np.interp(np.arange(n), knots, z))["theta"]
+        return float(np.mean((reference - theta) ** 2))
+
+    result = minimize(mse, np.interp(knots, np.arange(n), start), method="L-BFGS-B",
+                      bounds=[(0.0, I_MAX_A)] * knots.size,
+                      options={"maxiter": 2000, "maxfun": 40000, "eps": 1e-4})
+    return float(np.sqrt(result.fun)), int(result.nit)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--variant", default="reversal_slope",
+                    help="a sim/variants name or 'shipped'")
+    ap.add_argument("--trajectory", default="high", choices=tune.PID_TRAJECTORIES)
+    ap.add_argument("--knot-ms", type=int, default=50)
+    args = ap.parse_args()
+    files = variant_files()
+    if args.variant != "shipped" and args.variant not in files:
+        ap.error(f"unknown variant {args.variant}")
+    params = RigParams.from_file() if args.variant == "shipped" else \
+        load_variant(files[args.variant])[0]
+    with ProcessPoolExecutor() as pool:
+        pid, _ = tune.tune_pid(lambda fn, xs: list(pool.map(fn, xs)), 1, PID_ITERATIONS,
+                               params=params)
+    rms = {law: closed_loop.run(law, gains, args.trajectory, seed=1, params=params)
+           for law, gains in (("pid", pid), ("tdesmc", closed_loop.DEFAULT_TDESMC))}
+    started = time.monotonic()
+    best, iterations = optimum_rms(params, rms["tdesmc"]["theta_ref"], args.knot_ms,
+                                   rms["tdesmc"]["current"])
+    print(f"{args.variant}, {args.trajectory}: open-loop optimum {best:.4f} deg RMS "
+          f"({iterations} iterations, {time.monotonic() - started:.0f} s); PSO-PID "
+          f"{rms['pid']['rms']:.4f}, default TDE-HTSMC {rms['tdesmc']['rms']:.4f} deg "
+          f"(optimum / PID {best / rms['pid']['rms']:.2f})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
