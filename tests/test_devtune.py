@@ -11,6 +11,7 @@ that ignores the state file (the resume test fails: every run is measured again)
 import itertools
 import json
 import time
+import types
 
 import numpy as np
 import pytest
@@ -211,3 +212,39 @@ def test_a_run_that_lost_telemetry_is_repeated_then_refused(monkeypatch):
     monkeypatch.setattr(bench, "_run_once", lambda values, cool: "700 of 6000")
     with pytest.raises(devtune.TuneError, match="telemetry lost in 3 runs"):
         bench.run({})
+
+
+class _Params(dict):
+    def get(self, name):
+        return self[name]
+
+    def set(self, name, value):
+        self[name] = value
+
+
+def test_the_tdesmc_pso_on_the_device_searches_tune_tdesmcs_box_from_the_devices_gains():
+    """The device's TDE-HTSMC box is tune_tdesmc's for lambda1, lambda2 and k, searched on
+    its log scale, and the swarm starts with a particle at the device's own gains, as
+    tune_tdesmc starts at the default. The stand-in cost is least at the default, so the
+    result is the default. Mutations tried: the former box [1, 20] x [1, 20] x [0, 5]
+    (the default's lambda1 26 and lambda2 0.59 lie outside it: the first run is clipped)
+    and no starting particle (the first run is a random one)."""
+    names = ("lambda1", "lambda2", "k")
+    default = {n: closed_loop.DEFAULT_TDESMC[n] for n in names}
+    bench = object.__new__(devtune.Bench)  # no device: only the search
+    bench.dev = types.SimpleNamespace(params=_Params(law="pid", **default))
+    bench.trajectory = TRAJECTORY
+    seen = []
+
+    def run(values, cool=True):
+        seen.append(values)
+        return devtune.RunCost(sum(np.log10(values[n] / default[n]) ** 2 for n in names),
+                               0.0, 0.0)
+
+    bench.run = run
+    gains, result, measured = devtune.tune_pso(bench, "tdesmc", 16, 4, SEED)
+    assert measured == 16 and bench.dev.params["law"] == "tdesmc"
+    assert seen[0] == pytest.approx(default, rel=1e-12)
+    box = {d[0]: d[1:3] for d in tune.TDESMC_DIMENSIONS}
+    assert all(box[n][0] <= v[n] <= box[n][1] for v in seen for n in names)
+    assert gains == pytest.approx(default, rel=1e-12) and result.best_cost < 1e-20

@@ -36,9 +36,18 @@ RESEND_TICKS = 100  # the ramp's steps
 BASELINE_HOLD_S = 10.0  # the device's own gains holding the start, once
 HOLD_MEAN_TICKS = 500  # the last ticks of a hold averaged
 HOLD_SLOPE_DEG_PER_A = 100.0  # about the heating branch's: a 40 deg stroke over 0.4 A
-# PSO boxes in firmware units. PID as tune.py; TDE-HTSMC: lambda1, lambda2 [1/s], k.
-BOXES = {"pid": (("pid_kp", "pid_ki", "pid_kd"), tune.PID_LOWER, tune.PID_UPPER),
-         "tdesmc": (("lambda1", "lambda2", "k"), (1.0, 1.0, 0.0), (20.0, 20.0, 5.0))}
+# PSO boxes: firmware names, the box in PSO coordinates, and which names are searched on a
+# log scale. PID as tune_pid; TDE-HTSMC lambda1, lambda2 and k as tune_tdesmc searches them
+# (a box that holds the shipped default: lambda1 26, lambda2 0.59).
+_TDESMC_DIMENSIONS = tune.TDESMC_DIMENSIONS[:3]
+BOXES = {"pid": (("pid_kp", "pid_ki", "pid_kd"), tune.PID_LOWER, tune.PID_UPPER,
+                 (False, False, False)),
+         "tdesmc": (tuple(d[0] for d in _TDESMC_DIMENSIONS),
+                    tune.tdesmc_coordinates({d[0]: d[1] for d in _TDESMC_DIMENSIONS},
+                                            _TDESMC_DIMENSIONS),
+                    tune.tdesmc_coordinates({d[0]: d[2] for d in _TDESMC_DIMENSIONS},
+                                            _TDESMC_DIMENSIONS),
+                    tuple(d[3] for d in _TDESMC_DIMENSIONS))}
 
 
 class TuneError(RuntimeError):
@@ -279,19 +288,31 @@ class _State:
         os.replace(tmp, self.path)  # a crash leaves the old or the new file, never half
 
 
+def gains_at(law: str, row) -> dict[str, float]:
+    """The firmware gains at a point of BOXES[law] (PSO coordinates)."""
+    names, _lower, _upper, log = BOXES[law]
+    return {n: float(10.0 ** v if lg else v) for n, v, lg in zip(names, row, log)}
+
+
 def tune_pso(bench: Bench, law: str, budget: int, particles: int, seed: int,
              state_path: pathlib.Path | None = None, progress=None):
     """PSO over the law's gains with one device run per evaluation, budget runs in all.
+    As in-process, the TDE-HTSMC's swarm starts with one particle at the device's own
+    gains (tune_tdesmc's at the default), the PID's at random only.
 
     Returns (gains by firmware name, pso.PsoResult, runs measured in this session)."""
-    names, lower, upper = BOXES[law]
+    names, lower, upper, _log = BOXES[law]
     if budget < particles:
         raise TuneError(f"--budget {budget} is below one swarm ({particles} runs)")
     iterations = budget // particles - 1
-    state = _State(state_path, {"law": law, "budget": budget, "particles": particles,
-                                "seed": seed, "trajectory": bench.trajectory})
     bench.dev.params.set("law", law)
     bench.baseline = {n: bench.dev.params.get(n) for n in names}
+    initial = [] if law == "pid" else [tune.tdesmc_coordinates(
+        {n: min(max(bench.baseline[n], lo), hi) for n, lo, hi, _ in _TDESMC_DIMENSIONS},
+        _TDESMC_DIMENSIONS)]
+    settings = {"law": law, "budget": budget, "particles": particles, "seed": seed,
+                "trajectory": bench.trajectory}
+    state = _State(state_path, settings | ({"start": initial[0]} if initial else {}))
     done = {"cursor": 0, "measured": 0}
 
     def batch(x: np.ndarray) -> list[float]:
@@ -304,7 +325,7 @@ def tune_pso(bench: Bench, law: str, budget: int, particles: int, seed: int,
                                     "swarm (changed code or file)")
                 cost = state.runs[k][-1]
             else:
-                cost = bench.run(dict(zip(names, (float(v) for v in row)))).mse_deg2
+                cost = bench.run(gains_at(law, row)).mse_deg2
                 state.runs.append([*map(float, row), cost])
                 state.save()
                 done["measured"] += 1
@@ -314,8 +335,8 @@ def tune_pso(bench: Bench, law: str, budget: int, particles: int, seed: int,
                 progress(done["cursor"], budget, min(r[-1] for r in state.runs[:k + 1]))
         return costs
 
-    result = pso.minimise(batch, lower, upper, particles, iterations, seed)
-    return dict(zip(names, map(float, result.best))), result, done["measured"]
+    result = pso.minimise(batch, lower, upper, particles, iterations, seed, initial=initial)
+    return gains_at(law, result.best), result, done["measured"]
 
 
 def _estimate(runs: int, bench_s: float) -> str:
