@@ -10,7 +10,7 @@ reference, the noise-free plant started on its heating branch at the start angle
 causal law does better than this with the same plant and no noise, but the optimiser can
 stop in a local minimum: the figure is what a current can reach, not a floor. The closed
 loops are closed_loop.run on seed 1 (the PSO-PID tuned on the variant as `experiment
-robustness` tunes it). docs/control.md quotes it.
+robustness` tunes it). --trace prints both runs every 100 ms. docs/control.md quotes it.
 """
 
 from __future__ import annotations
@@ -30,21 +30,23 @@ I_MAX_A = 2.0
 PID_ITERATIONS = 20  # as `experiment robustness`
 
 
-def optimum_rms(params: RigParams, reference: np.ndarray, knot_ticks: int,
-                start: np.ndarray) -> tuple[float, int]:
+def optimum(params: RigParams, reference: np.ndarray, knot_ticks: int,
+            start: np.ndarray) -> tuple[float, int, dict[str, np.ndarray]]:
+    """RMS [deg], iterations, and the plant's run (theta, temperature, xi, current)."""
     n = reference.size
     knots = np.arange(0, n + knot_ticks, knot_ticks)
 
-    def mse(z: np.ndarray) -> float:
+    def run(z: np.ndarray) -> dict[str, np.ndarray]:
         plant = Plant(params)
         plant.set_equilibrium(float(reference[0]))
-        theta = plant.run(np.interp(np.arange(n), knots, z))["theta"]
-        return float(np.mean((reference - theta) ** 2))
+        current = np.interp(np.arange(n), knots, z)
+        return plant.run(current) | {"current": current}
 
-    result = minimize(mse, np.interp(knots, np.arange(n), start), method="L-BFGS-B",
+    result = minimize(lambda z: float(np.mean((reference - run(z)["theta"]) ** 2)),
+                      np.interp(knots, np.arange(n), start), method="L-BFGS-B",
                       bounds=[(0.0, I_MAX_A)] * knots.size,
                       options={"maxiter": 2000, "maxfun": 40000, "eps": 1e-4})
-    return float(np.sqrt(result.fun)), int(result.nit)
+    return float(np.sqrt(result.fun)), int(result.nit), run(result.x)
 
 
 def main() -> int:
@@ -53,6 +55,8 @@ def main() -> int:
                     help="a sim/variants name or 'shipped'")
     ap.add_argument("--trajectory", default="high", choices=tune.PID_TRAJECTORIES)
     ap.add_argument("--knot-ms", type=int, default=50)
+    ap.add_argument("--trace", action="store_true",
+                    help="print both runs every 100 ms (the reading in docs/control.md)")
     args = ap.parse_args()
     files = variant_files()
     if args.variant != "shipped" and args.variant not in files:
@@ -62,15 +66,23 @@ def main() -> int:
     with ProcessPoolExecutor() as pool:
         pid, _ = tune.tune_pid(lambda fn, xs: list(pool.map(fn, xs)), 1, PID_ITERATIONS,
                                params=params)
-    rms = {law: closed_loop.run(law, gains, args.trajectory, seed=1, params=params)
-           for law, gains in (("pid", pid), ("tdesmc", closed_loop.DEFAULT_TDESMC))}
+    runs = {law: closed_loop.run(law, gains, args.trajectory, seed=1, params=params)
+            for law, gains in (("pid", pid), ("tdesmc", closed_loop.DEFAULT_TDESMC))}
     started = time.monotonic()
-    best, iterations = optimum_rms(params, rms["tdesmc"]["theta_ref"], args.knot_ms,
-                                   rms["tdesmc"]["current"])
+    law = runs["tdesmc"]
+    best, iterations, ideal = optimum(params, law["theta_ref"], args.knot_ms, law["current"])
+    if args.trace:
+        print("t [s]  reference | default: angle, current, temperature | optimum: angle, "
+              "current, temperature, xi")
+        for k in range(0, law["theta_ref"].size, 100):
+            print(f"{k / 1000:5.1f}  {law['theta_ref'][k]:6.2f} | {law['theta_true'][k]:6.2f} "
+                  f"{law['current'][k]:5.2f} A {law['temperature'][k]:5.1f} C | "
+                  f"{ideal['theta'][k]:6.2f} {ideal['current'][k]:5.2f} A "
+                  f"{ideal['temperature'][k]:5.1f} C {ideal['xi'][k]:.3f}")
     print(f"{args.variant}, {args.trajectory}: open-loop optimum {best:.4f} deg RMS "
           f"({iterations} iterations, {time.monotonic() - started:.0f} s); PSO-PID "
-          f"{rms['pid']['rms']:.4f}, default TDE-HTSMC {rms['tdesmc']['rms']:.4f} deg "
-          f"(optimum / PID {best / rms['pid']['rms']:.2f})")
+          f"{runs['pid']['rms']:.4f}, default TDE-HTSMC {runs['tdesmc']['rms']:.4f} deg "
+          f"(optimum / PID {best / runs['pid']['rms']:.2f})")
     return 0
 
 

@@ -90,9 +90,10 @@ def test_pid_pso_on_the_device_reaches_the_in_process_cost_for_the_same_budget(p
     (benchmarks/bench_pso_draws.py) the cost is 1.307 on average, 1.435 at the 99th
     percentile and 1.470 at worst (1.125 times the average, the swarm in the basin near
     kp 9.4, ki 1.1, kd 0.41); 1.05 % of draws lie beyond 1.10 times the average of
-    eight, and the device's PSO landed there once in about 28 suites. So the device's draw is held within 10 % of the worst of
-    the eight in-process draws, and its runs are checked one by one against the
-    in-process runs of the same gains (the next test). Before the restart was timed by
+    eight, and the device's PSO landed there once in about 28 suites. So the device's
+    draw is held within 10 % of the worst of the eight in-process draws, and its runs
+    are checked one by one against the in-process runs of the same gains (the next
+    test). Before the restart was timed by
     the device (a stop/start round trip at 0 A first) a slow-settling candidate cost
     1.34 on the device against 1.97 in-process and the PSO ended at 1.969 once."""
     gains, result, measured, _, seen = pid_tuned

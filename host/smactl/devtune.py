@@ -36,18 +36,12 @@ RESEND_TICKS = 100  # the ramp's steps
 BASELINE_HOLD_S = 10.0  # the device's own gains holding the start, once
 HOLD_MEAN_TICKS = 500  # the last ticks of a hold averaged
 HOLD_SLOPE_DEG_PER_A = 100.0  # about the heating branch's: a 40 deg stroke over 0.4 A
-# PSO boxes: firmware names, the box in PSO coordinates, and which names are searched on a
-# log scale. PID as tune_pid; TDE-HTSMC lambda1, lambda2 and k as tune_tdesmc searches them
-# (a box that holds the shipped default: lambda1 26, lambda2 0.59).
-_TDESMC_DIMENSIONS = tune.TDESMC_DIMENSIONS[:3]
-BOXES = {"pid": (("pid_kp", "pid_ki", "pid_kd"), tune.PID_LOWER, tune.PID_UPPER,
-                 (False, False, False)),
-         "tdesmc": (tuple(d[0] for d in _TDESMC_DIMENSIONS),
-                    tune.tdesmc_coordinates({d[0]: d[1] for d in _TDESMC_DIMENSIONS},
-                                            _TDESMC_DIMENSIONS),
-                    tune.tdesmc_coordinates({d[0]: d[2] for d in _TDESMC_DIMENSIONS},
-                                            _TDESMC_DIMENSIONS),
-                    tuple(d[3] for d in _TDESMC_DIMENSIONS))}
+# PSO dimensions as tune.py's (firmware name, lower, upper, log scale). PID as tune_pid;
+# TDE-HTSMC lambda1, lambda2 and k as tune_tdesmc searches them (a box that holds the
+# shipped default: lambda1 26, lambda2 0.59).
+DIMENSIONS = {"pid": tuple((name, lo, hi, False) for name, lo, hi in
+                           zip(("pid_kp", "pid_ki", "pid_kd"), tune.PID_LOWER, tune.PID_UPPER)),
+              "tdesmc": tune.TDESMC_DIMENSIONS[:3]}
 
 
 class TuneError(RuntimeError):
@@ -288,12 +282,6 @@ class _State:
         os.replace(tmp, self.path)  # a crash leaves the old or the new file, never half
 
 
-def gains_at(law: str, row) -> dict[str, float]:
-    """The firmware gains at a point of BOXES[law] (PSO coordinates)."""
-    names, _lower, _upper, log = BOXES[law]
-    return {n: float(10.0 ** v if lg else v) for n, v, lg in zip(names, row, log)}
-
-
 def tune_pso(bench: Bench, law: str, budget: int, particles: int, seed: int,
              state_path: pathlib.Path | None = None, progress=None):
     """PSO over the law's gains with one device run per evaluation, budget runs in all.
@@ -301,15 +289,17 @@ def tune_pso(bench: Bench, law: str, budget: int, particles: int, seed: int,
     gains (tune_tdesmc's at the default), the PID's at random only.
 
     Returns (gains by firmware name, pso.PsoResult, runs measured in this session)."""
-    names, lower, upper, _log = BOXES[law]
+    dims = DIMENSIONS[law]
+    names = [d[0] for d in dims]
+    lower = tune.tdesmc_coordinates({n: lo for n, lo, _, _ in dims}, dims)
+    upper = tune.tdesmc_coordinates({n: hi for n, _, hi, _ in dims}, dims)
     if budget < particles:
         raise TuneError(f"--budget {budget} is below one swarm ({particles} runs)")
     iterations = budget // particles - 1
     bench.dev.params.set("law", law)
     bench.baseline = {n: bench.dev.params.get(n) for n in names}
     initial = [] if law == "pid" else [tune.tdesmc_coordinates(
-        {n: min(max(bench.baseline[n], lo), hi) for n, lo, hi, _ in _TDESMC_DIMENSIONS},
-        _TDESMC_DIMENSIONS)]
+        {n: min(max(bench.baseline[n], lo), hi) for n, lo, hi, _ in dims}, dims)]
     settings = {"law": law, "budget": budget, "particles": particles, "seed": seed,
                 "trajectory": bench.trajectory}
     state = _State(state_path, settings | ({"start": initial[0]} if initial else {}))
@@ -325,7 +315,7 @@ def tune_pso(bench: Bench, law: str, budget: int, particles: int, seed: int,
                                     "swarm (changed code or file)")
                 cost = state.runs[k][-1]
             else:
-                cost = bench.run(gains_at(law, row)).mse_deg2
+                cost = bench.run(tune.tdesmc_gains_of(row, {}, dims)).mse_deg2
                 state.runs.append([*map(float, row), cost])
                 state.save()
                 done["measured"] += 1
@@ -336,7 +326,7 @@ def tune_pso(bench: Bench, law: str, budget: int, particles: int, seed: int,
         return costs
 
     result = pso.minimise(batch, lower, upper, particles, iterations, seed, initial=initial)
-    return gains_at(law, result.best), result, done["measured"]
+    return tune.tdesmc_gains_of(result.best, {}, dims), result, done["measured"]
 
 
 def _estimate(runs: int, bench_s: float) -> str:
@@ -363,8 +353,8 @@ def _tune_on_device(args: argparse.Namespace) -> int:
 
     run_s = (args.settle + trajectory_ticks(args.trajectory) / 1000)
     with commands._connect(args) as dev:
-        before = {n: dev.params.get(n) for n in ("law", "mbar", *BOXES["pid"][0],
-                                                  *BOXES["tdesmc"][0])}
+        before = {n: dev.params.get(n) for n in ("law", "mbar", *(
+            d[0] for dims in DIMENSIONS.values() for d in dims))}
         bench = None
         started = time.monotonic()
         try:
