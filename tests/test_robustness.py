@@ -38,7 +38,9 @@ def test_one_variant_end_to_end(tmp_path, capsys, monkeypatch):
 
 
 def test_unknown_variant_is_one_line_error_exit_1(tmp_path, capsys):
-    rc = cli.main(["experiment", "robustness", "--out", str(tmp_path), "--variants", "nope"])
+    """Mutation caught: the output directory created before the variants are checked."""
+    out = tmp_path / "rob"
+    rc = cli.main(["experiment", "robustness", "--out", str(out), "--variants", "nope"])
     err = capsys.readouterr().err.strip()
     assert rc == 1 and "unknown variant(s): nope" in err and "\n" not in err
-    assert not (tmp_path / "results.json").exists()
+    assert not out.exists()

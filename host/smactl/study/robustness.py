@@ -79,9 +79,9 @@ def _evaluate(pool: executor.Pool, params: RigParams, gains: dict[str, dict]) ->
 
 
 def run_robustness(args: argparse.Namespace) -> int:
+    family = _family(args.variants)  # before anything is written
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    family = _family(args.variants)
     started = time.monotonic()
     from tqdm import tqdm
 
