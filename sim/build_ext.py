@@ -69,6 +69,7 @@ struct loop_config {
     enum loop_law law; struct pid_config pid; struct tdesmc_config tdesmc;
     struct lsmc_config lsmc; struct traj_seq traj; uint32_t ticks; uint32_t settle_ticks;
     uint32_t load_change_tick; double load_after; uint32_t preview_ticks;
+    const int16_t *ffwd_knots; uint32_t ffwd_count; uint8_t ffwd_shift;
 };
 struct loop_trace {
     double *theta_ref; double *theta_true; double *theta_meas; double *current;
@@ -76,6 +77,11 @@ struct loop_trace {
 };
 int loop_run(const struct loop_config *cfg, const struct plant_params *plant_params,
              const struct rig_params *rig_params, const struct loop_trace *out);
+
+static const int FFWD_KNOT_FRAC_BITS; static const int FFWD_CAPACITY;
+static const int FFWD_SHIFT_MIN; static const int FFWD_SHIFT_MAX; static const int FFWD_KNOT_MAX;
+void ffwd_at_batch(const int16_t *knots, uint32_t count, unsigned shift, uint32_t first,
+                   size_t n, int32_t *out);
 """
 
 # Batch helpers so that long open-loop runs cross the FFI once per array.
@@ -97,6 +103,12 @@ int plant_run_hold(struct plant *pl, const double *current, size_t n,
         xi[k] = pl->s.xi;
     }
     return 0;
+}
+void ffwd_at_batch(const int16_t *knots, uint32_t count, unsigned shift, uint32_t first,
+                   size_t n, int32_t *out)
+{
+    for (size_t k = 0; k < n; k++)
+        out[k] = ffwd_at(knots, count, shift, first + (uint32_t)k);
 }
 int rig_sample_batch(struct rig *r, const double *theta, size_t n, int32_t *code)
 {

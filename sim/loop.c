@@ -2,7 +2,8 @@
 // Copyright (C) 2026 smactl authors
 // SPDX-License-Identifier: MIT
 #include "loop.h" // loop_run
-#include <math.h> // llround
+#include <math.h>   // llround
+#include <stddef.h> // NULL
 
 struct law {
     enum loop_law kind;
@@ -32,15 +33,18 @@ static void law_init(struct law *law, const struct loop_config *cfg, q16_t angle
     }
 }
 
-static q16_t law_step(struct law *law, const struct traj_point *ref, q16_t angle)
+static q16_t law_step(struct law *law, const struct traj_point *ref, q16_t angle, q16_t ffwd)
 {
     switch (law->kind) {
     case LOOP_TDESMC:
+        law->c.tdesmc.ffwd = ffwd;
         return tdesmc_step(&law->c.tdesmc, ref, angle);
     case LOOP_LSMC:
+        law->c.lsmc.ffwd = ffwd;
         return lsmc_step(&law->c.lsmc, ref, angle);
     case LOOP_PID:
     default:
+        law->c.pid.ffwd = ffwd;
         return pid_step(&law->c.pid, ref, angle);
     }
 }
@@ -75,6 +79,10 @@ int loop_run(const struct loop_config *cfg, const struct plant_params *plant_par
     struct plant plant;
     struct rig rig;
     if (cfg->law != LOOP_PID && cfg->law != LOOP_TDESMC && cfg->law != LOOP_LSMC)
+        return -1;
+    if (cfg->ffwd_count != 0
+        && (cfg->ffwd_count > FFWD_CAPACITY || cfg->ffwd_knots == NULL
+            || cfg->ffwd_shift < FFWD_SHIFT_MIN || cfg->ffwd_shift > FFWD_SHIFT_MAX))
         return -1;
     if (plant_init(&plant, plant_params) != 0
         || rig_init(&rig, rig_params, plant_params->substep, plant_params->substeps_per_tick) != 0)
@@ -115,7 +123,9 @@ int loop_run(const struct loop_config *cfg, const struct plant_params *plant_par
         struct traj_point tracked = ref; // the record keeps the reference itself
         if (recording && cfg->preview_ticks != 0)
             traj_seq_preview(&cfg->traj, k, cfg->preview_ticks, &tracked);
-        q16_t u = law_step(&law, &tracked, angle);
+        q16_t ffwd = ffwd_at(cfg->ffwd_knots, cfg->ffwd_count, cfg->ffwd_shift,
+                             recording ? k : 0u);
+        q16_t u = law_step(&law, &tracked, angle, ffwd);
         int32_t dac = rig_dac_code(&rig, u);
         double commanded = rig_drive(&rig, dac, current);
         if (recording)

@@ -4,7 +4,8 @@
 #ifndef SMACTL_SIM_LOOP_H
 #define SMACTL_SIM_LOOP_H
 
-#include <stdint.h> // uint32_t, int32_t
+#include <stdint.h> // uint32_t, int32_t, int16_t
+#include "ffwd.h"   // ffwd_at
 #include "lsmc.h"   // struct lsmc_config
 #include "pid.h"    // struct pid_config
 #include "plant.h"  // struct plant_params
@@ -27,6 +28,9 @@ struct loop_config {
     uint32_t load_change_tick;   // tick at which F_ext becomes load_after; LOOP_NO_LOAD_CHANGE
     double load_after;           // [N]
     uint32_t preview_ticks;      // cooling preview (traj_seq_preview); 0 = off
+    const int16_t *ffwd_knots;   // feed-forward profile (ffwd.h), played as the firmware
+    uint32_t ffwd_count;         // plays it: tick 0 = the trajectory's start, the first
+    uint8_t ffwd_shift;          // knot held while settling; ffwd_count 0 = none
 };
 
 // Per-tick outputs, each an array of cfg->ticks elements the caller owns; NULL skips it.

@@ -12,6 +12,7 @@ void lsmc_init(struct lsmc *c, const struct lsmc_config *cfg)
     q16_t lambda2 = gain_clamp(cfg->lambda2, GAIN_RATE_MAX);
     c->damping = add_sat(c->lambda1, lambda2);
     c->stiffness = mul_shift_sat(c->lambda1, lambda2, 16u);
+    c->ffwd = 0;
     lsmc_reset(c, 0, 0);
 }
 
@@ -29,7 +30,7 @@ q16_t lsmc_step(struct lsmc *c, const struct traj_point *ref, q16_t angle)
     q16_t e = sub_sat(ref->angle, m.angle);
     q16_t e_dot = sub_sat(ref->velocity, m.velocity);
     q8_t v = tde_desired_accel(ref->accel, c->damping, e_dot, c->stiffness, e);
-    q16_t u = tde_step(&c->tde, v, m.accel, 0);
+    q16_t u = tde_step(&c->tde, v, m.accel, c->ffwd);
 
     q16_t s = add_sat(e_dot, mul_shift_sat(c->lambda1, e, 16u));
     signals_record(&c->sig, &m, e, e_dot, s, c->tde.eta_hat, u);

@@ -24,6 +24,7 @@ struct lsmc {
     q16_t lambda1;
     q16_t damping;   // lambda1 + lambda2 [1/s]
     q16_t stiffness; // lambda1 * lambda2 [1/s^2], saturated at 32768
+    q16_t ffwd;      // profile current [A] the caller sets before each step, |.| <= 4 A
     struct ctrl_signals sig;
 };
 

@@ -14,6 +14,7 @@ void pid_init(struct pid *c, const struct pid_config *cfg)
     c->ki_dt = (q31_t)((ki * 32768 + CTRL_RATE_HZ / 2) / CTRL_RATE_HZ);
     c->deriv_alpha = (cfg->deriv_alpha < 0) ? 0 : cfg->deriv_alpha;
     c->limit = output_limit_clamp(cfg->limit);
+    c->ffwd = 0;
     pid_reset(c, 0, 0);
 }
 
@@ -42,7 +43,9 @@ q16_t pid_step(struct pid *c, const struct traj_point *ref, q16_t angle)
     if (c->takeover) {
         // In Q.32: u_prev * 2^16 <= 2^46 and |pd| < 2^59, so the difference fits;
         // clamped to the integral's bound it shifts to Q16.47 below 2^61.
-        int64_t want = ((int64_t)c->u_prev * 65536) - pd;
+        // The profile's current (|ffwd| <= 2^18) is added after the sum, so it is not
+        // the integral's to hold.
+        int64_t want = ((int64_t)c->u_prev - c->ffwd) * 65536 - pd;
         int64_t lim = (int64_t)c->limit.u_max * 65536;
         want = (want < -lim) ? -lim : ((want > lim) ? lim : want);
         c->integral = (c->u_prev > 0) ? want * 32768 : 0;
@@ -55,7 +58,8 @@ q16_t pid_step(struct pid *c, const struct traj_point *ref, q16_t angle)
         c->integral = (integral > bound) ? bound : ((integral < -bound) ? -bound : integral);
     }
     int64_t sum = pd + rshift_round_i64(c->integral, 15u);
-    q16_t u = sat_i32(rshift_round_i64(sum, 16u));
+    // The profile's current is added before the output limit, which applies to the sum.
+    q16_t u = add_sat(sat_i32(rshift_round_i64(sum, 16u)), c->ffwd);
     u = output_limit_apply(&c->limit, u, c->u_prev);
     c->u_prev = u;
     signals_record(&c->sig, &m, e, c->e_dot_filtered, 0, 0, u);

@@ -28,6 +28,7 @@ struct pid {
     q16_t e_dot_filtered;
     int64_t integral;   // Ki * sum(e) * L [A], Q16.47, within [-u_max, u_max]
     q16_t u_prev;
+    q16_t ffwd;         // profile current [A] the caller sets before each step, |.| <= 4 A
     uint8_t takeover;   // set by pid_reset: the next step back-calculates the integral
     struct ctrl_signals sig;
 };

@@ -32,6 +32,7 @@ void tdesmc_init(struct tdesmc *c, const struct tdesmc_config *cfg)
     c->ff_lead = gain_clamp(cfg->ff_lead, FF_LEAD_MAX);
     c->ivf_gain = gain_clamp(cfg->ivf_gain, GAIN_RATE_MAX);
     c->extended = (uint8_t)((c->ff_lead != 0) || (c->ivf_gain != 0));
+    c->ffwd = 0;
     tdesmc_reset(c, 0, 0);
 }
 
@@ -102,11 +103,21 @@ q16_t tdesmc_step(struct tdesmc *c, const struct traj_point *ref, q16_t angle)
         if (c->ivf_gain != 0)
             v = ivf_step(c, v, m.velocity, (uint8_t)((velocity ^ ref->velocity) < 0));
     }
-    q16_t ff = clamp_i32(mul_shift_sat(c->ff_gain, velocity, 16u), -c->ff_current,
-                         c->ff_current);
+    // The profile's current joins the reversal feed-forward: both stay out of the TDE
+    // history, and the output limit applies to the sum. |ffwd| <= 4 A and |ff| <= 2 A:
+    // the sum needs no saturation. Without h (the paper's form) the product is skipped.
+    q16_t ff = c->ffwd;
+    if (c->ff_current != 0)
+        ff += clamp_i32(mul_shift_sat(c->ff_gain, velocity, 16u), -c->ff_current,
+                        c->ff_current);
     // Hold-and-track: at a set point (theta_d-dot = 0) the output is kept once |e| is
     // within the band, until |e| leaves twice the band (a Schmitt trigger, so that
-    // noise does not toggle it) or the reference moves.
+    // noise does not toggle it) or the reference moves. The held output includes the
+    // profile's current as it was: at a set point the wire's angle, and with it its
+    // temperature and heating power, is constant, so a profile from the model is flat
+    // there (past the one knot interval that ramps into it, before |e| is in the band);
+    // if a profile moves anyway, |e| leaves the band and the law takes over. Holding
+    // it costs no instruction in the tick.
     uint32_t band = (uint32_t)c->hold_band << (c->holding ? 1u : 0u);
     c->holding = (uint8_t)((ref->velocity == 0) && (abs_u32(e) < band));
     // Reversal window: between the turn of the lead velocity and the reversal of the

@@ -41,6 +41,8 @@ struct tdesmc {
     q16_t ivf_gain;        // [1/s]
     q16_t ivf_error;       // ideal less measured velocity [deg/s]
     q16_t ivf_velocity;    // the measured velocity of the last step [deg/s]
+    q16_t ffwd;            // profile current [A] the caller sets before each step (ffwd.h),
+                           // |ffwd| <= 4 A; 0 after init
     uint8_t holding;       // 1 while hold-and-track keeps the output
     uint8_t extended;      // 1 if ff_lead or ivf_gain is set
     struct ctrl_signals sig;

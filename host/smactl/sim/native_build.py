@@ -47,7 +47,7 @@ struct tdesmc_config {
     struct estimator_config est; struct tde_config tde; q16_t lambda1; q16_t lambda2; q16_t k;
     q16_t hold_band; q16_t ff_current; q16_t ff_velocity; q16_t ff_lead; q16_t ivf_gain;
 };
-struct tdesmc { struct ctrl_signals sig; ...; };
+struct tdesmc { struct ctrl_signals sig; q16_t ffwd; ...; };
 void tdesmc_init(struct tdesmc *c, const struct tdesmc_config *cfg);
 void tdesmc_reset(struct tdesmc *c, q16_t angle, q16_t u);
 q16_t tdesmc_step(struct tdesmc *c, const struct traj_point *ref, q16_t angle);
@@ -55,7 +55,7 @@ q16_t tdesmc_step(struct tdesmc *c, const struct traj_point *ref, q16_t angle);
 struct lsmc_config {
     struct estimator_config est; struct tde_config tde; q16_t lambda1; q16_t lambda2;
 };
-struct lsmc { struct ctrl_signals sig; ...; };
+struct lsmc { struct ctrl_signals sig; q16_t ffwd; ...; };
 void lsmc_init(struct lsmc *c, const struct lsmc_config *cfg);
 void lsmc_reset(struct lsmc *c, q16_t angle, q16_t u);
 q16_t lsmc_step(struct lsmc *c, const struct traj_point *ref, q16_t angle);
@@ -64,7 +64,7 @@ struct pid_config {
     struct estimator_config est; q16_t kp; q16_t ki; q16_t kd; q31_t deriv_alpha;
     struct output_limit limit;
 };
-struct pid { struct ctrl_signals sig; ...; };
+struct pid { struct ctrl_signals sig; q16_t ffwd; ...; };
 void pid_init(struct pid *c, const struct pid_config *cfg);
 void pid_reset(struct pid *c, q16_t angle, q16_t u);
 q16_t pid_step(struct pid *c, const struct traj_point *ref, q16_t angle);
