@@ -33,6 +33,7 @@ from smactl.device.api import (  # noqa: F401  (re-exported: the public names)
     ParamValue,
     ParamValueError,
     PortBusyError,
+    Profile,
     RunResult,
     SmactlError,
     SubscriberError,

@@ -12,6 +12,7 @@ from smactl.sim.sitl import (  # noqa: F401  (re-exported: the public names)
     HELLO,
     ROOT,
     SITL,
+    Profile,
     SimLink,
     Sitl,
     __all__,

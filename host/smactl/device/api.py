@@ -39,6 +39,7 @@ from smactl.wire.errors import (
     UnsupportedError,
     UsageError,
 )
+from smactl.wire.ffwd import Profile
 
 PRESET_START_DEG = 20.0  # the paper's Fig. 5 trajectories start (and end) here
 ALL_SIGNALS = tuple(p.SIGNALS)
@@ -718,6 +719,7 @@ __all__ = [
     "ParamValueError",
     "Params",
     "PortBusyError",
+    "Profile",
     "RunResult",
     "SmactlError",
     "SubscriberError",

@@ -6,6 +6,7 @@ SPDX-License-Identifier: MIT
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -14,12 +15,15 @@ from smactl._native._smaplant import ffi, lib
 from smactl.sim.gains import fill_config, from_mapping
 from smactl.sim.plant import RigParams
 from smactl.wire.codec import PAPER_PRESETS
+from smactl.wire.ffwd import Profile
 from smactl.wire.fixedpoint import CTRL_RATE_HZ, Q16, to_q16
 
 # Like the firmware, a law starts with no current and holds the trajectory's start this
 # long before t = 0: long enough for the wire to reheat and the loop to settle.
 SETTLE_S = 15.0
 LAWS = {"pid": lib.LOOP_PID, "tdesmc": lib.LOOP_TDESMC, "lsmc": lib.LOOP_LSMC}
+# A loop_config points at its profile's knots: they live as long as it does.
+_KNOTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 # The paper's PSO-PID gains read as volts per degree, times the 0.4 A/V converter.
 PAPER_PID = {"kp": 9.92 * 0.4, "ki": 0.3947 * 0.4, "kd": 0.3987 * 0.4,
@@ -69,7 +73,7 @@ def _fill_trajectory(seq, trajectory: str | Sequence[tuple[float, float, float]]
 def loop_config(law: str, gains: Mapping[str, float] | None,
                 trajectory: str | Sequence[tuple[float, float, float]], params: RigParams,
                 load_change_tick: int | None = None, load_after: float | None = None,
-                ticks: int | None = None, settle_s: float = 0.0):
+                ticks: int | None = None, settle_s: float = 0.0, ffwd: Profile | None = None):
     """The C struct loop_config for one closed loop; arguments as for run()."""
     if law not in LAWS:
         raise ValueError(f"law must be one of {sorted(LAWS)}")
@@ -82,6 +86,12 @@ def loop_config(law: str, gains: Mapping[str, float] | None,
     cfg.load_change_tick = lib.LOOP_NO_LOAD_CHANGE if load_change_tick is None else load_change_tick
     cfg.load_after = load_after if load_after is not None else params.added_load()
     cfg.preview_ticks = round(float((gains or {}).get("ref_preview", 0.0)) * CTRL_RATE_HZ)
+    if ffwd is not None:
+        knots = ffi.new("int16_t[]", ffwd.knots.tolist())
+        _KNOTS[cfg] = knots
+        cfg.ffwd_knots = knots
+        cfg.ffwd_count = len(knots)
+        cfg.ffwd_shift = ffwd.knot_ticks.bit_length() - 1
     return cfg
 
 
@@ -89,17 +99,20 @@ def run(law: str = "tdesmc", gains: Mapping[str, float] | None = None,
         trajectory: str | Sequence[tuple[float, float, float]] = "mid", seed: int = 1,
         load_change_tick: int | None = None, load_after: float | None = None,
         params: RigParams | None = None, ticks: int | None = None,
-        settle_s: float = SETTLE_S) -> dict[str, np.ndarray | float]:
+        settle_s: float = SETTLE_S,
+        ffwd: Profile | None = None) -> dict[str, np.ndarray | float]:
     """Run one closed loop and return per-tick arrays plus error statistics.
 
     gains override DEFAULT_GAINS[law] entry by entry (units: deg, s, A, Hz cutoffs).
     The load after load_change_tick defaults to the file's +118 % of the nominal load.
     Errors are theta_d minus the true simulated angle (rms, max) and minus the
     measured angle (rms_meas, max_meas), over the recorded ticks.
+    ffwd is a feed-forward profile played as the firmware plays it (smactl.wire.ffwd):
+    its tick 0 at t = 0, its first knot while settling, added to the law's output.
     """
     params = params or RigParams.from_file()
     cfg = loop_config(law, gains, trajectory, params, load_change_tick, load_after, ticks,
-                      settle_s)
+                      settle_s, ffwd)
     n = cfg.ticks
     doubles = ("theta_ref", "theta_true", "theta_meas", "current", "temperature", "xi")
     out: dict[str, np.ndarray | float] = {k: np.empty(n) for k in doubles}

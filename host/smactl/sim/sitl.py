@@ -21,12 +21,13 @@ from typing import Self
 from smactl.link.client import Client
 from smactl.link.transport import UNIX_PREFIX, SerialLink, open_port
 from smactl.wire.errors import NoDeviceError
+from smactl.wire.ffwd import Profile
 
 ROOT = pathlib.Path(__file__).resolve().parents[3]
 SITL = ROOT / "build" / "native" / "sitl"
 HELLO = b"SMAX" + struct.pack("<HH", 1, 0)
-__all__ = ["HELLO", "ROOT", "SITL", "SimLink", "Sitl", "serve_external_plant", "serve_lockstep",
-           "write_plant_params"]
+__all__ = ["HELLO", "ROOT", "SITL", "Profile", "SimLink", "Sitl", "serve_external_plant",
+           "serve_lockstep", "write_plant_params"]
 
 
 def write_plant_params(path: str | os.PathLike, params=None, **overrides: float) -> None:
