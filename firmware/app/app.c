@@ -4,6 +4,7 @@
 #include "app.h"          // declarations
 #include "canbus.h"       // canbus_*
 #include "control.h"      // control_*
+#include "ffwd_play.h"    // ffwd_play_*
 #include "hal/adc.h"      // hal_adc_sample
 #include "hal/clock.h"    // hal_clock_us
 #include "hal/dac.h"      // hal_dac_write, DAC_FULL_SCALE
@@ -33,6 +34,7 @@ void app_init(void)
     safety_init(APP_TICK_START);
     telemetry_init(APP_TICK_START);
     reference_init();
+    ffwd_play_init();
     control_init();
     canbus_init();
     link_init();
@@ -95,9 +97,11 @@ void app_io_fault(uint32_t cause)
     state_hardware_fault(cause);
 }
 
-// Output of a running device for this tick, before the protective checks.
+// Output of a running device for this tick, before the protective checks, and the
+// feed-forward current in it (*ffwd, 0 in open loop).
 static q16_t running_output(const int32_t *v, uint32_t tick, q16_t angle_raw, q16_t u_prev,
-                            struct ctrl_signals *sig, struct traj_point *ref, uint32_t *faults)
+                            struct ctrl_signals *sig, struct traj_point *ref, q16_t *ffwd,
+                            uint32_t *faults)
 {
     if (v[P_MODE] == MODE_OPENLOOP)
         return control_open_loop(reference_open_loop(), u_prev);
@@ -107,7 +111,8 @@ static q16_t running_output(const int32_t *v, uint32_t tick, q16_t angle_raw, q1
         *faults |= FAULT_STREAM_UNDERRUN;
     struct traj_point tracked = *ref; // telemetry keeps the reference itself
     reference_tracked(v, tick, &tracked);
-    return control_step(&tracked, angle_raw, sig);
+    *ffwd = ffwd_play_current(v, tick);
+    return control_step(&tracked, angle_raw, *ffwd, sig);
 }
 
 void app_tick(void)
@@ -129,9 +134,9 @@ void app_tick(void)
 
     struct ctrl_signals sig = { .angle_filtered = rec->angle_raw };
     struct traj_point ref = { .angle = rec->angle_raw };
-    q16_t u = 0;
+    q16_t u = 0, ffwd = 0;
     if (state == STATE_RUNNING) {
-        u = running_output(v, tick, rec->angle_raw, rec->u, &sig, &ref, &faults);
+        u = running_output(v, tick, rec->angle_raw, rec->u, &sig, &ref, &ffwd, &faults);
         faults |= safety_stroke(v, rec->angle_raw);
     }
     faults |= safety_i2t(v, u);
@@ -155,6 +160,7 @@ void app_tick(void)
         [SIG_S] = sig.surface, [SIG_U] = u, [SIG_ETA_HAT] = sig.eta_hat,
         [SIG_STATE] = (int32_t)reported, [SIG_MODE] = v[P_MODE], [SIG_FAULT] = (int32_t)fault,
         [SIG_LOOP_US] = (int32_t)rec->loop_us, [SIG_ADC] = rec->adc, [SIG_DAC] = rec->dac,
+        [SIG_FFWD] = state == STATE_RUNNING ? ffwd : 0,
     };
     telemetry_tick(v, tick, signals);
     canbus_tick(v, signals);

@@ -94,20 +94,24 @@ void control_start(q16_t angle, q16_t u)
     }
 }
 
-q16_t control_step(const struct traj_point *ref, q16_t angle, struct ctrl_signals *sig)
+q16_t control_step(const struct traj_point *ref, q16_t angle, q16_t ffwd,
+                   struct ctrl_signals *sig)
 {
     struct control *c = &active;
     q16_t u;
     switch (c->law) {
     case LAW_TDESMC:
+        c->tdesmc.ffwd = ffwd;
         u = tdesmc_step(&c->tdesmc, ref, angle);
         *sig = c->tdesmc.sig;
         break;
     case LAW_LSMC:
+        c->lsmc.ffwd = ffwd;
         u = lsmc_step(&c->lsmc, ref, angle);
         *sig = c->lsmc.sig;
         break;
     default:
+        c->pid.ffwd = ffwd;
         u = pid_step(&c->pid, ref, angle);
         *sig = c->pid.sig;
         break;

@@ -22,8 +22,10 @@ int control_take_staged(void);
 // u. The tick, or the poll with the tick masked.
 void control_start(q16_t angle, q16_t u);
 
-// One period of the active law; fills sig with its internal signals.
-q16_t control_step(const struct traj_point *ref, q16_t angle, struct ctrl_signals *sig);
+// One period of the active law with the feed-forward current ffwd [A] (|ffwd| <= 4 A)
+// added before its output limit; fills sig with its internal signals.
+q16_t control_step(const struct traj_point *ref, q16_t angle, q16_t ffwd,
+                   struct ctrl_signals *sig);
 
 // The open-loop output for a target current: clamped and slew-limited from u_prev.
 q16_t control_open_loop(q16_t target, q16_t u_prev);

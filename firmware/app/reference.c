@@ -19,6 +19,7 @@ struct stream_cursor {
     uint16_t head;       // ring index of the oldest
     uint16_t count;
     uint8_t primed;      // a setpoint has been played since the mode started
+    uint32_t start_tick; // the device tick of the first, once primed
     q16_t last[2];       // the last two played setpoints, for rate and acceleration
 };
 
@@ -68,6 +69,8 @@ static int stream_eval(uint32_t tick, struct traj_point *out)
     if (played) {
         angle = stream[s->head];
         stream_pop(s);
+        if (!s->primed)
+            s->start_tick = tick;
         s->primed = 1;
     }
     int64_t d1 = (int64_t)angle - s->last[0];
@@ -106,6 +109,21 @@ void reference_tracked(const int32_t *v, uint32_t tick, struct traj_point *ref)
     // Q16.16 seconds (at most 2 s, so the product fits) to control ticks, rounded.
     uint32_t ahead = ((uint32_t)v[P_REF_PREVIEW] * CTRL_RATE_HZ + 32768u) >> 16;
     traj_seq_preview(&queue, tick - traj_start, ahead, ref);
+}
+
+int reference_elapsed(const int32_t *v, uint32_t tick, uint32_t *elapsed)
+{
+    switch (v[P_MODE]) {
+    case MODE_TRAJ:
+        *elapsed = tick - traj_start;
+        return queue.count > 0;
+    case MODE_STREAM:
+        *elapsed = tick - cursor.start_tick;
+        return cursor.primed;
+    default:
+        *elapsed = 0;
+        return 0;
+    }
 }
 
 q16_t reference_open_loop(void)

@@ -27,6 +27,12 @@ void reference_eval(const int32_t *v, uint32_t tick, struct traj_point *out, int
 // of ref_preview applied on an on-board trajectory (traj_seq_preview); other modes as is.
 void reference_tracked(const int32_t *v, uint32_t tick, struct traj_point *ref);
 
+// Whether the current mode's reference has begun to play by tick, which reference_eval
+// has evaluated: mode traj since its queue's start (a queue not empty), mode stream since
+// the first setpoint played after the mode began; *elapsed is the ticks since (0 at the
+// first). Hold, open loop and the ticks before return 0.
+int reference_elapsed(const int32_t *v, uint32_t tick, uint32_t *elapsed);
+
 // The open-loop current target [A] (mode openloop).
 q16_t reference_open_loop(void);
 

@@ -28,6 +28,12 @@ static inline int32_t get_i32(const uint8_t *p)
     return (u & 0x80000000u) ? -(int32_t)(~u) - 1 : (int32_t)u;
 }
 
+static inline int16_t get_i16(const uint8_t *p)
+{
+    uint16_t u = get_u16(p);
+    return (int16_t)((u & 0x8000u) ? -(int32_t)(uint16_t)~u - 1 : (int32_t)u);
+}
+
 static inline void put_u8(uint8_t *p, uint8_t v)
 {
     p[0] = v;

@@ -26,6 +26,7 @@ GET = {"u8": "get_u8", "u16": "get_u16", "u32": "get_u32", "i32": "get_i32", "q1
        "q8": "get_i32"}
 PUT = {"u8": "put_u8", "u16": "put_u16", "u32": "put_u32", "i32": "put_i32", "q16": "put_i32",
        "q8": "put_i32"}
+TAIL_ELEMENT = {"i32[]": 4, "i16[]": 2}  # bytes per element of an array tail
 
 
 def header_c(purpose):
@@ -142,7 +143,7 @@ def c_thunk(cmd):
     name = cmd["name"]
     size = fixed_size(cmd["args"])
     t = tail(cmd["args"])
-    assert t is None or t[1] == "i32[]", "the thunk counts a tail in 4-byte elements"
+    assert t is None or t[1] in TAIL_ELEMENT, "the thunk counts a tail in array elements"
     lines = [f"static enum error_code thunk_{name}(const uint8_t *p, uint8_t n, struct reply *r)",
              "{"]
     if not cmd["args"]:
@@ -150,7 +151,8 @@ def c_thunk(cmd):
                   f"    return cmd_{name}(r);", "}"]
         return "\n".join(lines)
     if t:
-        lines += [f"    if (n < {size}u || ((n - {size}u) & 3u) != 0u)",
+        mask = TAIL_ELEMENT[t[1]] - 1
+        lines += [f"    if (n < {size}u || ((n - {size}u) & {mask}u) != 0u)",
                   "        return ERR_BAD_LENGTH;"]
     else:
         lines += [f"    if (n != {size}u)", "        return ERR_BAD_LENGTH;"]
@@ -162,7 +164,8 @@ def c_thunk(cmd):
             off += FIELD_SIZE[ft]
         else:
             lines.append(f"    a.{fn} = p + {off};")
-            lines.append(f"    a.{fn}_count = (uint8_t)((n - {off}u) >> 2);")
+            shift = TAIL_ELEMENT[ft].bit_length() - 1
+            lines.append(f"    a.{fn}_count = (uint8_t)((n - {off}u) >> {shift});")
     lines += [f"    return cmd_{name}(&a, r);", "}"]
     return "\n".join(lines)
 
@@ -232,7 +235,7 @@ def gen_header(s, blob, h):
           f"static const uint32_t SCHEMA_HASH = 0x{h:08x}u;",
           (f"enum {{ FRAME_MAX = {P['max_frame']}, DICT_CHUNK = {P['dict_chunk']},"
           f" STREAM_MAX = {P['stream_max']}, STREAM_BUFFER = {P['stream_buffer']},"
-          f" TRAJ_QUEUE = {P['traj_queue']} }};"), "",
+          f" TRAJ_QUEUE = {P['traj_queue']}, FFWD_CHUNK = {P['ffwd_chunk']} }};"), "",
           "// CAN identifiers: id = node_id << CAN_CMD_BITS | cmd.",
           f"enum {{ CAN_CMD_BITS = {P['can_cmd_bits']} }};",
           "static inline uint16_t can_frame_id(uint32_t node, uint32_t cmd)", "{",

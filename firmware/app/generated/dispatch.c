@@ -186,6 +186,27 @@ static enum error_code thunk_set_current(const uint8_t *p, uint8_t n, struct rep
     return cmd_set_current(&a, r);
 }
 
+static enum error_code thunk_ffwd_clear(const uint8_t *p, uint8_t n, struct reply *r)
+{
+    if (n != 5u)
+        return ERR_BAD_LENGTH;
+    struct args_ffwd_clear a;
+    a.knot_ticks = get_u8(p + 0);
+    a.hold_ticks = get_u32(p + 1);
+    return cmd_ffwd_clear(&a, r);
+}
+
+static enum error_code thunk_ffwd_append(const uint8_t *p, uint8_t n, struct reply *r)
+{
+    if (n < 2u || ((n - 2u) & 1u) != 0u)
+        return ERR_BAD_LENGTH;
+    struct args_ffwd_append a;
+    a.offset = get_u16(p + 0);
+    a.knots = p + 2;
+    a.knots_count = (uint8_t)((n - 2u) >> 1);
+    return cmd_ffwd_append(&a, r);
+}
+
 static enum error_code thunk_stats(const uint8_t *p, uint8_t n, struct reply *r)
 {
     (void)p;
@@ -235,6 +256,8 @@ enum error_code command_dispatch(uint8_t id, const uint8_t *p, uint8_t n, struct
     case CMD_TRAJ_START: return thunk_traj_start(p, n, r);
     case CMD_STREAM: return thunk_stream(p, n, r);
     case CMD_SET_CURRENT: return thunk_set_current(p, n, r);
+    case CMD_FFWD_CLEAR: return thunk_ffwd_clear(p, n, r);
+    case CMD_FFWD_APPEND: return thunk_ffwd_append(p, n, r);
     case CMD_STATS: return thunk_stats(p, n, r);
     case CMD_LOOP_JITTER: return thunk_loop_jitter(p, n, r);
     case CMD_BOARD: return thunk_board(p, n, r);

@@ -13,8 +13,8 @@
 
 static const uint32_t FIRMWARE_VERSION = 256u; // 0.1.0
 static const uint16_t PROTOCOL_VERSION = 1u;
-static const uint32_t SCHEMA_HASH = 0x576246b8u;
-enum { FRAME_MAX = 250, DICT_CHUNK = 192, STREAM_MAX = 48, STREAM_BUFFER = 256, TRAJ_QUEUE = 8 };
+static const uint32_t SCHEMA_HASH = 0x91445a97u;
+enum { FRAME_MAX = 250, DICT_CHUNK = 192, STREAM_MAX = 48, STREAM_BUFFER = 256, TRAJ_QUEUE = 8, FFWD_CHUNK = 120 };
 
 // CAN identifiers: id = node_id << CAN_CMD_BITS | cmd.
 enum { CAN_CMD_BITS = 5 };
@@ -44,7 +44,7 @@ enum error_code {
     ERR_BAD_LENGTH, // The payload length does not match the command.
     ERR_UNKNOWN_PARAM, // No parameter with this id.
     ERR_WRONG_TYPE, // The type tag does not match the parameter's type.
-    ERR_OUT_OF_RANGE, // The value lies outside the parameter's [min, max].
+    ERR_OUT_OF_RANGE, // The value lies outside the parameter's [min, max], or a feed-forward knot outside +-2 A.
     ERR_NOT_WHILE_RUNNING, // This parameter or command is refused while RUNNING.
     ERR_BAD_STATE, // The command is not valid in the current state.
     ERR_QUEUE_FULL, // The trajectory queue or stream buffer has no room.
@@ -93,6 +93,7 @@ enum signal_index {
     SIG_LOOP_US, // Duration of the previous control period's work.
     SIG_ADC, // Raw ADC code.
     SIG_DAC, // DAC code written.
+    SIG_FFWD, // Feed-forward profile current added to the law's output this tick, before the output limit (parameter ffwd).
     SIG_COUNT
 };
 
@@ -123,6 +124,8 @@ enum command_id {
     CMD_TRAJ_START = 36,
     CMD_STREAM = 37,
     CMD_SET_CURRENT = 38,
+    CMD_FFWD_CLEAR = 39,
+    CMD_FFWD_APPEND = 40,
     CMD_STATS = 48,
     CMD_LOOP_JITTER = 49,
     CMD_BOARD = 50,
@@ -183,6 +186,7 @@ enum param_index {
     P_FF_LEAD, // id 83
     P_IVF_GAIN, // id 84
     P_REF_PREVIEW, // id 85
+    P_FFWD, // id 86
     PARAM_COUNT
 };
 
@@ -200,6 +204,10 @@ enum law_value {
 enum stream_underrun_value {
     STREAM_UNDERRUN_HOLD,
     STREAM_UNDERRUN_FAULT,
+};
+enum ffwd_value {
+    FFWD_OFF,
+    FFWD_ON,
 };
 
 enum can_cmd {
@@ -276,8 +284,8 @@ extern const struct param_def param_table[PARAM_COUNT];
 // Index of the parameter with this id, or -1.
 int param_find(uint16_t id);
 
-extern const uint8_t dictionary[20168];
-enum { DICTIONARY_LEN = 20168 };
+extern const uint8_t dictionary[21823];
+enum { DICTIONARY_LEN = 21823 };
 
 // Reply under construction: the reply_* encoders fill buf and set len.
 struct reply {
@@ -391,6 +399,29 @@ struct args_set_current {
     q16_t current;
 };
 enum error_code cmd_set_current(const struct args_set_current *a, struct reply *r);
+
+struct args_ffwd_clear {
+    uint8_t knot_ticks;
+    uint32_t hold_ticks;
+};
+enum error_code cmd_ffwd_clear(const struct args_ffwd_clear *a, struct reply *r);
+static inline void reply_ffwd_clear(struct reply *r, uint16_t capacity)
+{
+    put_u16(r->buf + 0, capacity);
+    r->len = 2;
+}
+
+struct args_ffwd_append {
+    uint16_t offset;
+    const uint8_t *knots; // i16[], knots_count entries
+    uint8_t knots_count;
+};
+enum error_code cmd_ffwd_append(const struct args_ffwd_append *a, struct reply *r);
+static inline void reply_ffwd_append(struct reply *r, uint16_t count)
+{
+    put_u16(r->buf + 0, count);
+    r->len = 2;
+}
 
 enum error_code cmd_stats(struct reply *r);
 static inline void reply_stats(struct reply *r, uint32_t rx_ok, uint32_t rx_crc, uint32_t rx_cobs, uint32_t rx_size, uint32_t rx_dup, uint32_t rx_unknown, uint32_t telem_sent, uint32_t telem_dropped, uint32_t overruns, uint32_t loop_max_us, uint32_t fault, uint32_t tick)

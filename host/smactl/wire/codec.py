@@ -33,6 +33,7 @@ from smactl.wire.fixedpoint import (
 PROTOCOL_VERSION = SCHEMA["protocol"]["version"]
 FRAME_MAX = SCHEMA["protocol"]["max_frame"]
 FIELD_FMT = {"u8": "B", "u16": "H", "u32": "I", "i32": "i", "q16": "i", "q8": "i"}
+ARRAY_FMT = {"i32[]": "i", "i16[]": "h"}  # a field that takes the rest of the frame
 FIELD_SCALE = {"q16": Q16, "q8": Q8}
 PARAM_TYPES = [t["name"] for t in SCHEMA["param_type"]]  # in the order of the wire's type tags
 PARAM_SCALE = {t["name"]: 1 << t["frac_bits"] for t in SCHEMA["param_type"]}
@@ -133,8 +134,8 @@ def pack_fields(fields: list, values: dict) -> bytes:
         v = values[name]
         if kind == "bytes":
             out += bytes(v)
-        elif kind == "i32[]":
-            out += struct.pack(f"<{len(v)}i", *v)
+        elif kind in ARRAY_FMT:
+            out += struct.pack(f"<{len(v)}{ARRAY_FMT[kind]}", *v)
         else:
             out += struct.pack("<" + FIELD_FMT[kind], v)
     return out
@@ -145,9 +146,10 @@ def unpack_fields(fields: list, data: bytes) -> dict:
     for name, kind in fields:
         if kind == "bytes":
             out[name], off = data[off:], len(data)
-        elif kind == "i32[]":
-            n = (len(data) - off) // 4
-            out[name], off = list(struct.unpack_from(f"<{n}i", data, off)), len(data)
+        elif kind in ARRAY_FMT:
+            n = (len(data) - off) // struct.calcsize(ARRAY_FMT[kind])
+            out[name], off = (list(struct.unpack_from(f"<{n}{ARRAY_FMT[kind]}", data, off)),
+                              len(data))
         else:
             fmt = "<" + FIELD_FMT[kind]
             if off + struct.calcsize(fmt) > len(data):
