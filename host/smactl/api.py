@@ -47,6 +47,7 @@ from smactl.device.api import (  # noqa: F401  (re-exported: the public names)
     connect,
     identified,
     load_json_object,
+    load_profile,
     param_named,
     parse_value,
     tick_add,

@@ -335,10 +335,14 @@ def _device_commands(sub) -> None:
     run.add_argument("--start", type=_angle, help="start angle [deg] (default 20)")
     run.add_argument("--settle", type=_settle, default=15.0,  # the paper's, as make run
                      help="hold the start first [s] (default: %(default)s, the paper's)")
+    run.add_argument("--ffwd", metavar="FILE.csv",
+                     help="feed-forward profile (t,current) played with the trajectory")
     stream = add("stream", "stream", "stream setpoints (one per 1 ms row, last CSV column)")
     stream.add_argument("file")
     stream.add_argument("--log", help="write 1 kHz telemetry to this CSV")
     stream.add_argument("--settle", type=_settle, default=1.0, help="hold the first first [s]")
+    stream.add_argument("--ffwd", metavar="FILE.csv",
+                        help="feed-forward profile (t,current) played from the first setpoint")
     log = add("log", "log", "record 1 kHz telemetry (stops cleanly on Ctrl-C/SIGTERM/SIGHUP)")
     log.add_argument("--duration", type=_duration, help="seconds (default: until stopped)")
     log.add_argument("--out", required=True, help="FILE.csv (or FILE.parquet with pyarrow)")

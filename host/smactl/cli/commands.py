@@ -314,23 +314,35 @@ def _read_stream(path: str) -> tuple[array.array, float, float]:
     return values, low, high
 
 
+def _read_profile(args: argparse.Namespace):
+    """The feed-forward profile of --ffwd FILE.csv, read and checked whole before the
+    device is opened (BadInputError naming FILE:LINE, exit 12), or None without one."""
+    if args.ffwd is None:
+        return None
+    from smactl.wire.ffwd import Profile
+
+    return Profile.load(args.ffwd)
+
+
 def run(args: argparse.Namespace) -> int:
     trajectory = args.trajectory if args.trajectory in p.PAPER_PRESETS else \
         _read_moves(args.trajectory)
+    ffwd = _read_profile(args)
     with _running_session(args) as running:
         _warn_no_watchdog(running.dev)
-        r = running.dev.run(trajectory, start=args.start, settle_s=args.settle)
+        r = running.dev.run(trajectory, start=args.start, settle_s=args.settle, ffwd=ffwd)
         print(f"played {r.ticks} ticks from device tick {r.start_tick}")
     return 0
 
 
 def stream(args: argparse.Namespace) -> int:
     setpoints, low, high = _read_stream(args.file)  # once, whole, before the device opens
+    ffwd = _read_profile(args)
     with _running_session(args) as running:
         dev = running.dev
         _warn_no_watchdog(dev)
         dev.check_stroke(low, high)
-        r = dev.stream((raw / p.Q16 for raw in setpoints), settle_s=args.settle)
+        r = dev.stream((raw / p.Q16 for raw in setpoints), settle_s=args.settle, ffwd=ffwd)
         print(f"streamed {r.ticks} setpoints from device tick {r.start_tick}")
     return 0
 

@@ -317,6 +317,31 @@ def check_moves(moves: Sequence[tuple[float, float]]) -> None:
             raise BadInputError(f"move {k}: seconds {seconds:g} outside [0, {MOVE_MAX_S}]")
 
 
+def _check_profile(profile, allow_none: bool = True) -> None:
+    """TypeError unless profile is a feed-forward Profile (or None where allowed)."""
+    if not (isinstance(profile, Profile) or (allow_none and profile is None)):
+        raise TypeError(f"ffwd must be a smactl.wire.ffwd.Profile, not {type(profile).__name__}")
+
+
+def load_profile(link, profile: Profile, hold_ticks: int = 0) -> None:
+    """Load profile into the device on link (a Client or a Device's link): ffwd_clear
+    with its knot spacing and hold_ticks (the reference's ticks before its tick 0, which
+    hold its first knot), then ffwd_append in chunks of the schema's ffwd_chunk.
+    TypeError for anything but a Profile, before anything is sent; DeviceError
+    not_while_running while a profile plays (ffwd on in a run), queue_full for one the
+    device cannot hold."""
+    _check_profile(profile, allow_none=False)
+    capacity = link.command("ffwd_clear", knot_ticks=profile.knot_ticks,
+                            hold_ticks=hold_ticks)["capacity"]
+    if profile.knots.size > capacity:
+        raise DeviceError(f"a profile of {profile.knots.size} knots (the device holds "
+                          f"{capacity})", p.ERRORS.index("queue_full"))
+    chunk = p.SCHEMA["protocol"]["ffwd_chunk"]
+    knots = profile.knots.tolist()
+    for offset in range(0, len(knots), chunk):
+        link.command("ffwd_append", offset=offset, knots=knots[offset:offset + chunk])
+
+
 def _rule_keeping_order(old: dict, new: dict) -> list[str]:
     """The names whose values change, in an order in which every set on the way from old
     to new keeps the rules (for less and nonzero rules one always exists when both ends
@@ -543,14 +568,36 @@ class Device:
             self.params.set("mode", "hold")
         self._ensure_running(settle_s)
 
+    @contextlib.contextmanager
+    def _feedforward(self, profile: Profile | None):
+        """The run inside plays profile, loaded and switched on (parameter ffwd) for it,
+        or no profile if None; on every path out ffwd is put back as it was found (a
+        vanished device keeps what it has)."""
+        before = self.params.get("ffwd")
+        try:
+            if before != "off":  # a profile left on, or one loaded before: none plays now
+                self.params.set("ffwd", "off")
+            if profile is not None:
+                load_profile(self.link, profile)
+                self.params.set("ffwd", "on")
+            yield
+        finally:
+            with contextlib.suppress(SmactlError, LinkError, DeviceError):
+                if self.params.get("ffwd") != before:
+                    self.params.set("ffwd", before)
+
     def run(self, trajectory: str | Sequence[tuple[float, float]], start: float | None = None,
-            settle_s: float = 3.0) -> RunResult:
+            settle_s: float = 3.0, ffwd: Profile | None = None) -> RunResult:
         """Play a trajectory and return when it has finished (the loop keeps holding).
 
         trajectory is a paper preset (low, mid, high) or moves (to_deg, seconds), at most
         the schema's traj_queue, played from start [deg]. The loop first holds the start for settle_s.
+        ffwd, a feed-forward profile (smactl.wire.ffwd), plays for this run only: its
+        first knot while the loop holds the start, its tick 0 at the trajectory's start;
+        the parameter ffwd is put back on every path (without one, no profile plays).
         """
         self._need_serial("trajectories")
+        _check_profile(ffwd)
         preset = isinstance(trajectory, str)
         if preset and trajectory not in p.PAPER_PRESETS:
             raise ValueError(f"trajectory must be one of {sorted(p.PAPER_PRESETS)} "
@@ -569,22 +616,27 @@ class Device:
             for to, seconds in trajectory:
                 self.link.command("traj_append", to=p.to_q16(to), ticks=round(seconds * 1000))
         ticks = self.link.command("traj_start")["ticks"]
-        self.keepalive(settle_s)
-        begin = tick_add(self.link.set("mode", "traj"), 1)  # playback starts on the next tick
-        self._note_write("mode", "traj")
-        end = tick_add(begin, ticks)
-        self.keepalive(ticks / 1000 + 5.0, until=lambda st: ticks_until(st["tick"], end) <= 0)
+        with self._feedforward(ffwd):
+            self.keepalive(settle_s)
+            begin = tick_add(self.link.set("mode", "traj"), 1)  # playback starts on the next tick
+            self._note_write("mode", "traj")
+            end = tick_add(begin, ticks)
+            self.keepalive(ticks / 1000 + 5.0, until=lambda st: ticks_until(st["tick"], end) <= 0)
         self.link.hold(start if preset else float(trajectory[-1][0]))  # where playback ended
         self.params.set("mode", "hold")
         return RunResult(begin, ticks)
 
-    def stream(self, angles: Iterable[float], settle_s: float = 1.0) -> RunResult:
+    def stream(self, angles: Iterable[float], settle_s: float = 1.0,
+               ffwd: Profile | None = None) -> RunResult:
         """Play setpoints [deg], one per 1 ms tick, with flow control; returns when played.
 
         angles may be any iterable, consumed as it plays (a file of any length). A sequence
         is checked against the stroke before anything moves; an iterator is checked by
-        the device, chunk by chunk (check_stroke() it first if you can)."""
+        the device, chunk by chunk (check_stroke() it first if you can). ffwd plays as
+        for run(): its first knot while the loop holds the first setpoint, its tick 0 at
+        the first setpoint's tick."""
         self._need_serial("streams")
+        _check_profile(ffwd)
         if isinstance(angles, Sequence):
             if not angles:
                 raise ValueError("no setpoints")
@@ -594,23 +646,25 @@ class Device:
         part = list(islice(source, chunk))
         if not part:
             raise ValueError("no setpoints")
-        self.hold(part[0], settle_s=settle_s)
-        self.params.set("mode", "stream")
-        begin = next_tick = tick_add(self.status()["tick"], STREAM_LEAD_TICKS)
-        count, last = 0, part[0]
-        while part:
-            free = self.link.command("stream", start_tick=next_tick,
-                                     angles=[p.to_q16(a) for a in part])["free"]
-            next_tick = tick_add(next_tick, len(part))
-            count, last = count + len(part), part[-1]
-            while free < chunk:  # the device buffer is full: wait while it plays
-                time.sleep(chunk / 2000)
-                st = self._checked_status()
-                free = p.SCHEMA["protocol"]["stream_buffer"] - \
-                    (ticks_until(st["tick"], next_tick) - 1)
-            part = list(islice(source, chunk))
-        drain_s = 5.0 + STREAM_LEAD_TICKS / 1000 + p.SCHEMA["protocol"]["stream_buffer"] / 1000
-        self.keepalive(drain_s, until=lambda st: ticks_until(st["tick"], next_tick) <= 0)
+        self.hold(part[0])
+        with self._feedforward(ffwd):
+            self.keepalive(settle_s)
+            self.params.set("mode", "stream")
+            begin = next_tick = tick_add(self.status()["tick"], STREAM_LEAD_TICKS)
+            count, last = 0, part[0]
+            while part:
+                free = self.link.command("stream", start_tick=next_tick,
+                                         angles=[p.to_q16(a) for a in part])["free"]
+                next_tick = tick_add(next_tick, len(part))
+                count, last = count + len(part), part[-1]
+                while free < chunk:  # the device buffer is full: wait while it plays
+                    time.sleep(chunk / 2000)
+                    st = self._checked_status()
+                    free = p.SCHEMA["protocol"]["stream_buffer"] - \
+                        (ticks_until(st["tick"], next_tick) - 1)
+                part = list(islice(source, chunk))
+            drain_s = 5.0 + STREAM_LEAD_TICKS / 1000 + p.SCHEMA["protocol"]["stream_buffer"] / 1000
+            self.keepalive(drain_s, until=lambda st: ticks_until(st["tick"], next_tick) <= 0)
         self.link.hold(last)
         self.params.set("mode", "hold")
         return RunResult(begin, count)

@@ -33,12 +33,14 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from smactl._native._smaplant import ffi, lib
+from smactl.device.api import load_profile
 from smactl.link.client import Client, LinkError
 from smactl.sim import closed_loop
 from smactl.sim.gains import PidGains, from_mapping
 from smactl.sim.plant import RigParams, lpf_alpha
 from smactl.sim.sitl import Sitl, serve_lockstep
 from smactl.wire import codec as p
+from smactl.wire.ffwd import Profile
 
 SIGNALS = ("theta_d", "theta_raw", "u", "state", "fault")
 BACKLOG_TICKS = 200  # the plant runs at most this far ahead of the telemetry received
@@ -184,11 +186,13 @@ def _early_ack_tick(client: Client, seqs: dict[int, str], name: str) -> int | No
 def run(law: str = "tdesmc", gains: Mapping[str, float] | None = None,
         trajectory: str = "high", seed: int = 1,
         settle_s: float = closed_loop.SETTLE_S,
-        start: Callable[[str], object] = _lockstep_sitl) -> dict:
+        start: Callable[[str], object] = _lockstep_sitl, ffwd: Profile | None = None) -> dict:
     """One closed loop through a firmware port; the same keys as closed_loop.run where
     defined. start(plant_address) starts the port under test against the plant served
     there (a context manager with .client()): the SITL by default, the S626 bridge over
-    its double (smactl.s626.over_plant), the emulated STM32F405 (via_qemu)."""
+    its double (smactl.s626.over_plant), the emulated STM32F405 (via_qemu). ffwd plays
+    as closed_loop.run plays it: loaded with the settling move's ticks as its hold, so
+    that its tick 0 is the trajectory's."""
     params = RigParams.from_file()
     moves = paper_moves(trajectory)
     settle = round(settle_s * 1000)
@@ -220,6 +224,9 @@ def run(law: str = "tdesmc", gains: Mapping[str, float] | None = None,
             c.command("traj_append", to=moves[0][0], ticks=settle)
             for _, to, ticks in moves:
                 c.command("traj_append", to=to, ticks=ticks)
+            if ffwd is not None:
+                load_profile(c, ffwd, hold_ticks=settle)
+                c.set("ffwd", "on")
             c.command("arm")
             c.on_telemetry = on_record
             plant.pause.set()
