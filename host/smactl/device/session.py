@@ -28,7 +28,7 @@ LOG_SIGNALS = ("theta_d", "theta", "theta_raw", "e", "u", "state", "mode", "faul
 END_WAIT_S = 1.0  # longest wait for the record of the last command's tick
 # What a command changes for its own duration and puts back (restoring).
 TELEMETRY_PARAMS = ("telem_signals", "telem_decimation", "can_telem_ms")
-SESSION_PARAMS = ("mode", "ffwd", *TELEMETRY_PARAMS)
+SESSION_PARAMS = ("mode", *TELEMETRY_PARAMS)
 signals_received: list[int] = []  # the stop signals received, first first
 _devices: list[api.Device] = []  # the open device, cancelled by a signal
 
