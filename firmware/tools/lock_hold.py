@@ -152,6 +152,8 @@ def exercise(poll: Poll) -> None:
     for k in range(p.SCHEMA["protocol"]["traj_queue"]):
         c("traj_append", to=p.to_q16(21 + k % 2), ticks=500 + k)
     c("traj_start")
+    c("ffwd_clear", knot_ticks=16, hold_ticks=0)
+    c("ffwd_append", offset=0, knots=[4096] * p.SCHEMA["protocol"]["ffwd_chunk"])
     c("set_current", current=p.to_q16(0.5))
     s("lambda1", 20, after=0)  # staged, and no tick between: run takes the staged laws over
     c("arm", after=0)
