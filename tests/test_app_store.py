@@ -40,7 +40,9 @@ def test_every_command_keeps_the_ownership_rules_and_tx_is_locked():
     without its lock (arm, run: 11 violations), control_stage building into the active law
     (7), config_write without its lock (a mode switch while running, 5), the loop_jitter
     reset or the stream append without the lock (1 and 2), the tick feeding the link
-    watchdog (171: the tick wrote poll-owned state), dropping the lock in link_send."""
+    watchdog (171: the tick wrote poll-owned state), dropping the lock in link_send, the
+    feed-forward player writing its profile's header from the tick. The profile's chunks
+    are refused while it plays and accepted with ffwd off while running."""
     r = subprocess.run([str(BUILD / "test_contexts")], capture_output=True, text=True,
                        timeout=60, check=False)
     assert r.returncode == 0, r.stdout + r.stderr

@@ -102,6 +102,18 @@ static void stream_chunk(const char *what, uint32_t start_tick)
     expect_ok(what, CMD_STREAM, p, sizeof p);
 }
 
+// A whole ffwd_append chunk of 0.5 A knots at offset; returns the ack's status.
+static int ffwd_chunk(const char *what, uint16_t offset)
+{
+    uint8_t p[2 + 2 * FFWD_CHUNK];
+    put_u16(p, offset);
+    for (int i = 0; i < FFWD_CHUNK; i++)
+        put_u16(p + 2 + 2 * i, 4096);
+    int status = command(what, CMD_FFWD_APPEND, p, sizeof p);
+    ticks(3);
+    return status;
+}
+
 static void serial_commands(void)
 {
     uint8_t p[8];
@@ -114,12 +126,12 @@ static void serial_commands(void)
     expect_ok("loop_jitter", CMD_LOOP_JITTER, p, 1);
     put_u16(p, param_table[P_LAMBDA1].id);
     expect_ok("param_get", CMD_PARAM_GET, p, 2);
-    set("telemetry on", P_TELEM_SIGNALS, 0x3FFF);
+    set("telemetry on", P_TELEM_SIGNALS, (1 << SIG_COUNT) - 1);
     set("no link watchdog", P_LINK_TIMEOUT_MS, 0);
     set("a law rebuilt", P_PREFILTER_ORDER, 4);
     set("a calibration", P_ADC_ZERO_ANGLE, 1 << 16);
     simple("param_defaults", CMD_PARAM_DEFAULTS);
-    set("telemetry on", P_TELEM_SIGNALS, 0x3FFF);
+    set("telemetry on", P_TELEM_SIGNALS, (1 << SIG_COUNT) - 1);
     set("no link watchdog", P_LINK_TIMEOUT_MS, 0);
     simple("param_save", CMD_PARAM_SAVE);
     simple("param_load", CMD_PARAM_LOAD);
@@ -132,6 +144,11 @@ static void serial_commands(void)
     put_u32(p + 4, 500);
     expect_ok("traj_append", CMD_TRAJ_APPEND, p, 8);
     simple("traj_start", CMD_TRAJ_START);
+    put_u8(p, 16);
+    put_u32(p + 1, 100);
+    expect_ok("ffwd_clear", CMD_FFWD_CLEAR, p, 5);
+    check(ffwd_chunk("ffwd_append", 0) == ERR_OK, "ffwd_append");
+    set("the profile on", P_FFWD, FFWD_ON);
     one_word("set_current", CMD_SET_CURRENT, 1 << 15);
     simple("arm", CMD_ARM);
     simple("run", CMD_RUN);
@@ -141,6 +158,12 @@ static void serial_commands(void)
     set("the law while running", P_LAW, LAW_PID);
     set("the mode while running", P_MODE, MODE_TRAJ);
     simple("traj_start while running", CMD_TRAJ_START);
+    check(ffwd_chunk("ffwd_append while it plays", FFWD_CHUNK) == ERR_NOT_WHILE_RUNNING,
+          "ffwd_append refused while the profile plays");
+    set("the profile off while running", P_FFWD, FFWD_OFF);
+    check(ffwd_chunk("ffwd_append while running, off", FFWD_CHUNK) == ERR_OK,
+          "ffwd_append while running, off");
+    set("the profile on while running", P_FFWD, FFWD_ON);
     set("the mode while running", P_MODE, MODE_STREAM);
     stream_chunk("stream", period_now() + 10u);
     stream_chunk("stream continued", period_now() + 10u - 3u + STREAM_MAX);
@@ -199,7 +222,7 @@ int main(void)
 
     // A gain written while running reaches the law at the next tick's start, not before:
     // the poll only stages it (the ownership check above sees any write to the law itself).
-    set("telemetry on", P_TELEM_SIGNALS, 0x3FFF);
+    set("telemetry on", P_TELEM_SIGNALS, (1 << SIG_COUNT) - 1);
     simple("disarm", CMD_DISARM);
     simple("arm", CMD_ARM);
     simple("run", CMD_RUN);
