@@ -254,3 +254,25 @@ def test_cli_run_with_a_profile_and_sigint_leaves_the_switch_off(tmp_path, profi
         assert proc.returncode == 130
         c = sitl.client()
         assert c.get("ffwd") == "off"
+
+
+@pytest.mark.parametrize("command", ["run", "stream"])
+def test_the_cli_passes_the_profile_file_on(tmp_path, monkeypatch, profile_csv, command):
+    """`run ... --ffwd P.csv` and `stream ... --ffwd P.csv` hand the file's profile to
+    Device.run / Device.stream (here recorded, on a real SITL session). Mutation caught:
+    the command reading the file but not passing it (ffwd=None)."""
+    from smactl import cli
+
+    passed = []
+
+    def recording(self, what, *args, ffwd=None, **kwargs):
+        passed.append(ffwd)
+        return api.RunResult(0, 1)
+
+    monkeypatch.setattr(api.Device, command, recording)
+    stream_file = tmp_path / "stream.csv"
+    stream_file.write_text("theta_d\n20\n20.1\n")
+    target = "high" if command == "run" else str(stream_file)
+    with Sitl("--realtime") as sitl:
+        assert cli.main(["-d", sitl.uart, command, target, "--ffwd", str(profile_csv)]) == 0
+    assert passed == [Profile.load(profile_csv)]
