@@ -11,10 +11,13 @@ is compared with Profile.at_ticks_q16, the host's bit-exact copy of ffwd_at. Wit
 gains zero and no slew limit the law's output is the profile alone, clamped to [0, i_max].
 """
 
+import subprocess
+
 import numpy as np
 import pytest
 from smactl.wire import codec as p
-from smactl.wire.ffwd import KNOT_SCALE, Profile
+from smactl.wire.ffwd import CAPACITY, KNOT_SCALE, Profile
+from system_packages import needs_arm_gcc
 from tick_gate import gated_sitl
 
 SIGNALS = ("theta_d", "u", "state", "mode", "fault", "ffwd")
@@ -294,3 +297,22 @@ def test_an_odd_byte_is_a_bad_length(dev):
                                       "ffwd_append")
     assert p.ERRORS[status] == "bad_length"
     assert dev.command("ffwd_append", offset=0, knots=[1])["count"] == 1
+
+
+@needs_arm_gcc
+def test_make_size_prints_what_a_60_s_profile_costs_on_the_board(capsys):
+    """firmware/tools/ffwd_ram.py (make size) on the STM32F405 image: the knots reserved
+    are the host's CAPACITY of int16 (host and firmware agree on the profile's size), and
+    a 60 s profile is 3751 knots (7502 B) at 16 ms, 1876 (3752 B) at 32 ms. Mutations
+    caught: FFWD_CAPACITY changed in ffwd.h alone (4000: 8000 B), the knot at the end of
+    the 60 s left out of the count (3750)."""
+    import ffwd_ram  # firmware/tools, on pytest's pythonpath
+
+    done = subprocess.run(["make", "PORT=stm32f4"], cwd=ffwd_ram.ROOT, capture_output=True,
+                          text=True, check=False)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert ffwd_ram.object_sizes(ffwd_ram.ELF, ("knots",))["knots"] == 2 * CAPACITY
+    assert ffwd_ram.main([str(ffwd_ram.ELF)]) == 0
+    out = capsys.readouterr().out
+    assert "a 60 s profile at 16 ms: 3751 knots, 7502 B" in out
+    assert "a 60 s profile at 32 ms: 1876 knots, 3752 B" in out

@@ -33,8 +33,8 @@ def object_sizes(elf_path: pathlib.Path, names: tuple[str, ...]) -> dict[str, in
     return sizes
 
 
-def main() -> int:
-    elf = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ELF
+def main(argv: list[str]) -> int:
+    elf = pathlib.Path(argv[0]) if argv else ELF
     sizes = object_sizes(elf, ("knots", "profile"))
     capacity = sizes["knots"] // KNOT_BYTES
     print(f"feed-forward profile (smactl.elf): {sizes['knots'] + sizes['profile']} B RAM "
@@ -48,4 +48,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(sys.argv[1:]))
