@@ -132,6 +132,18 @@ def test_the_profile_shows_in_u_one_for_one_and_stays_out_of_the_tde_history(cls
     assert [b - a for a, b in zip(plain, shifted, strict=True)] == [to_q16(0.5)] * 40
 
 
+@pytest.mark.parametrize("cls", [TdesmcGains, LsmcGains])
+def test_a_reset_under_a_profile_is_bumpless(cls):
+    """The caller sets ffwd, then resets with the applied output u that includes it (a
+    mode change while a profile plays): at the reference, the output stays u over five
+    delays. Mutation caught: tde_reset putting u (not u - ffwd) into the history and
+    eta-hat (u + ffwd for the first n ticks)."""
+    c = Law(cls(mbar=6e-4, eta_hz=20.0, meas=Measurement(1, 5.0, 8)))
+    c.state.ffwd = to_q16(0.5)
+    c.reset(HOLD, 1.1)
+    assert steps(c, 0.5, 40, error=0.0) == [to_q16(1.1)] * 40
+
+
 def test_pid_adds_the_profile_after_its_sum_and_takes_over_bumplessly():
     """From no current, u moves by exactly the profile; from a held current, the takeover
     back-calculates the integral less the profile, so the first output is the held one.

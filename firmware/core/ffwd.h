@@ -35,7 +35,7 @@ static inline q16_t ffwd_at(const int16_t *knots, uint32_t count, unsigned shift
         return (count == 0u) ? 0 : (q16_t)knots[count - 1u] * 8;
     int32_t a = knots[i];
     int32_t step = (int32_t)knots[i + 1u] - a;
-    int32_t frac = (int32_t)(tick & ((1u << shift) - 1u));
+    int32_t frac = (int32_t)(tick - (i << shift)); // one instruction fewer than a mask
     // cppcheck-suppress shiftNegative
     return a * 8 + ((step * frac * 8 + (1 << (shift - 1u))) >> shift);
 }

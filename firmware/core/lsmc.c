@@ -19,7 +19,7 @@ void lsmc_init(struct lsmc *c, const struct lsmc_config *cfg)
 void lsmc_reset(struct lsmc *c, q16_t angle, q16_t u)
 {
     estimator_reset(&c->est, angle);
-    tde_reset(&c->tde, u);
+    tde_reset(&c->tde, u, c->ffwd);
     c->sig = (struct ctrl_signals){ .angle_filtered = angle, .eta_hat = u, .u = u };
 }
 

@@ -29,6 +29,7 @@ struct lsmc {
 };
 
 void lsmc_init(struct lsmc *c, const struct lsmc_config *cfg);
+// Bumpless start as tdesmc_reset: u [A] includes ffwd, which the TDE keeps out.
 void lsmc_reset(struct lsmc *c, q16_t angle, q16_t u);
 // Scaling and Overflow: as tdesmc_step.
 q16_t lsmc_step(struct lsmc *c, const struct traj_point *ref, q16_t angle);

@@ -10,14 +10,15 @@ void tde_init(struct tde *tde, const struct tde_config *cfg, uint8_t delay)
     tde->eta_alpha = (cfg->eta_alpha < 0) ? 0 : cfg->eta_alpha;
     tde->limit = output_limit_clamp(cfg->limit);
     tde->delay = (delay >= TDE_HISTORY_LEN) ? (uint8_t)(TDE_HISTORY_LEN - 1) : delay;
-    tde_reset(tde, 0);
+    tde_reset(tde, 0, 0);
 }
 
-void tde_reset(struct tde *tde, q16_t u)
+void tde_reset(struct tde *tde, q16_t u, q16_t ff)
 {
+    q16_t w = sub_sat(u, ff);
     for (unsigned i = 0; i < TDE_HISTORY_LEN; i++)
-        tde->applied[i] = u;
+        tde->applied[i] = w;
     tde->head = 0;
     tde->u_applied = u;
-    tde->eta_hat = u;
+    tde->eta_hat = w;
 }

@@ -34,8 +34,9 @@ struct tde {
 
 void tde_init(struct tde *tde, const struct tde_config *cfg, uint8_t delay);
 
-// Start from a steady state in which u [A] holds the plant still: eta-hat = u.
-void tde_reset(struct tde *tde, q16_t u);
+// Start from a steady state in which u [A] holds the plant still, ff [A] of it the
+// feed-forward: the history and eta-hat hold u - ff, the last output is u.
+void tde_reset(struct tde *tde, q16_t u, q16_t ff);
 
 
 // The desired acceleration of eq. (10): v = accel_ref + damping * e_dot + stiffness * shape,

@@ -39,7 +39,7 @@ void tdesmc_init(struct tdesmc *c, const struct tdesmc_config *cfg)
 void tdesmc_reset(struct tdesmc *c, q16_t angle, q16_t u)
 {
     estimator_reset(&c->est, angle);
-    tde_reset(&c->tde, u);
+    tde_reset(&c->tde, u, c->ffwd);
     c->holding = 0;
     c->lead_accel = 0;
     c->ivf_error = 0;

@@ -51,7 +51,8 @@ struct tdesmc {
 // Gains outside their ranges are clamped into them.
 void tdesmc_init(struct tdesmc *c, const struct tdesmc_config *cfg);
 
-// Bumpless start: the plant rests at angle [deg] under current u [A].
+// Bumpless start: the plant rests at angle [deg] under current u [A], of which ffwd
+// (the profile's current the caller last set, 0 after init) is kept out of the TDE.
 void tdesmc_reset(struct tdesmc *c, q16_t angle, q16_t u);
 
 // One control period: reference point and measured angle [deg, Q16.16] in,
