@@ -152,17 +152,32 @@ static uint32_t crc16_byte(uint32_t crc, uint8_t b)
     return ((crc << 8) ^ crc16_table[0][((crc >> 8) ^ b) & 0xFFu]) & 0xFFFFu;
 }
 
+// One word of four message bytes p (big-endian, as the CRC takes them) into register r.
+static inline uint32_t crc16_word(uint32_t r, const uint8_t *p, const uint16_t *t0,
+                                  const uint16_t *t1, const uint16_t *t2, const uint16_t *t3)
+{
+    uint32_t x = ((uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | p[3]) ^
+                 (r << 16);
+    return (uint32_t)(t3[x >> 24] ^ t2[(x >> 16) & 0xFFu]) ^
+           (uint32_t)(t1[(x >> 8) & 0xFFu] ^ t0[x & 0xFFu]);
+}
+
 uint16_t crc16_ccitt(const uint8_t *p, uint32_t n)
 {
     const uint16_t *t0 = crc16_table[0], *t1 = crc16_table[1], *t2 = crc16_table[2],
                    *t3 = crc16_table[3]; // four base registers, no index arithmetic
     uint32_t r = 0xFFFFu;
-    for (const uint8_t *end = p + (n & ~3u); p != end; p += 4) {
-        uint32_t x = ((uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | p[3]) ^
-                     (r << 16);
-        r = (uint32_t)(t3[x >> 24] ^ t2[(x >> 16) & 0xFFu]) ^
-            (uint32_t)(t1[(x >> 8) & 0xFFu] ^ t0[x & 0xFFu]);
+    // Four words per pass, then one: the loop's compare and taken branch once per 16
+    // bytes while they last (a telemetry frame has 74).
+    const uint8_t *end = p + (n & ~15u);
+    for (; p != end; p += 16) {
+        r = crc16_word(r, p, t0, t1, t2, t3);
+        r = crc16_word(r, p + 4, t0, t1, t2, t3);
+        r = crc16_word(r, p + 8, t0, t1, t2, t3);
+        r = crc16_word(r, p + 12, t0, t1, t2, t3);
     }
+    for (end = p + (n & 12u); p != end; p += 4)
+        r = crc16_word(r, p, t0, t1, t2, t3);
     for (n &= 3u; n > 0u; n--)
         r = crc16_byte(r, *p++);
     return (uint16_t)r;
