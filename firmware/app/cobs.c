@@ -11,13 +11,24 @@
 // A block holds at most 254 data bytes (code 0xFF, no zero implied after it).
 enum { BLOCK_MAX = 0xFF };
 
-// Which bytes of w are zero, as bits 0-3 (bit k: byte k). The sum sets a byte's top bit
-// if its low seven bits are not all zero, without a carry out of the byte; the product
-// gathers the four top bits into bits 28-31 (no two partial products overlap).
-static uint32_t zero_bytes(uint32_t w)
+// Which bytes of w are zero, as bits 0-3 (bit k: byte k). On a core with the DSP
+// extension (Cortex-M4), USUB8 of 0 less each byte sets its GE flag exactly when the
+// byte is zero (no borrow), and the flags read back as APSR bits 16-19: three
+// instructions. Elsewhere the sum sets a byte's top bit if its low seven bits are not
+// all zero, without a carry out of the byte; the product gathers the four top bits into
+// bits 28-31 (no two partial products overlap).
+static inline uint32_t zero_bytes(uint32_t w)
 {
+#if defined(__ARM_FEATURE_DSP)
+    uint32_t diff, apsr;
+    __asm__("usub8 %0, %2, %3\n\tmrs %1, apsr" : "=&r"(diff), "=r"(apsr) : "r"(0u), "r"(w)
+            : "cc");
+    (void)diff;
+    return (apsr >> 16) & 0xFu;
+#else
     uint32_t top = ~(((w & 0x7F7F7F7Fu) + 0x7F7F7F7Fu) | w) & 0x80808080u;
     return (top * 0x00204081u) >> 28;
+#endif
 }
 
 // zero_links[m]: for the word whose zero bytes are m, each zero but the last replaced

@@ -44,8 +44,16 @@ void telemetry_tick(const int32_t *v, uint32_t tick, const int32_t sig[SIG_COUNT
     uint32_t words[1 + MSG_TELEMETRY_FIXED / 4 + SIG_COUNT + 1];
     uint8_t *p = (uint8_t *)&words[1], *f = p - FRAME_HEADER;
     uint8_t n = MSG_TELEMETRY_FIXED;
-    // Each run of consecutive selected signals in one copy (all 14: one).
-    for (uint32_t m = mask & ((1u << SIG_COUNT) - 1u); m != 0u;) {
+    uint32_t m = mask & ((1u << SIG_COUNT) - 1u);
+    if (m == (1u << SIG_COUNT) - 1u) {
+        // All of them (the worst case): a copy of known size and alignment, which the
+        // compiler does in line, four words per load and store multiple.
+        memcpy(&words[1 + MSG_TELEMETRY_FIXED / 4], sig, SIG_COUNT * sizeof sig[0]);
+        n = (uint8_t)(n + SIG_COUNT * sizeof sig[0]);
+        m = 0;
+    }
+    // Each run of consecutive selected signals in one copy.
+    while (m != 0u) {
         uint32_t first = (uint32_t)__builtin_ctz(m);
         uint32_t run = (uint32_t)__builtin_ctz(~(m >> first)); // m >> first has a zero above
         memcpy(p + n, &sig[first], run * sizeof sig[0]);

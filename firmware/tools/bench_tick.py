@@ -5,9 +5,10 @@ SPDX-License-Identifier: MIT
 
 Loads build/stm32f4/smactl.elf as a Cortex-M4 with its peripherals as plain memory (the
 CAN mailboxes empty, the ADC's DMA ring at 20 deg), starts the app, configures the worst
-case over the real command path (COBS frames into app_receive: all 14 signals every
+case over the real command path (COBS frames into app_receive: all signals every
 tick, CAN heartbeat and telemetry every tick, the paper's high-speed trajectory with the
-default TDE-HTSMC) and counts the instructions of each systick_handler (app_tick) call.
+default TDE-HTSMC and a feed-forward profile playing, between knots on every tick but one
+in 16) and counts the instructions of each systick_handler (app_tick) call.
 The UART's transmit DMA (stream 7) is played by the bench: after each tick it takes the
 run the firmware started, clears EN as the hardware does at the end of the transfer, and
 calls dma2_stream7_handler, whose instructions count as work the tick causes. The bytes
@@ -41,6 +42,8 @@ USART1_SR, USART_TXE, USART_RXNE = 0x40011000, 0x80, 0x20
 DMA2_S7CR, DMA2_S7NDTR, DMA2_S7M0AR, DMA_EN = 0x400264B8, 0x400264BC, 0x400264C4, 1
 CAN_TSR, CAN_TME_ALL = 0x40006408, 7 << 26
 TICKS = 300  # the start of the trajectory: the tick's cost barely varies (see median)
+# Knots 16 ticks apart, no two alike, over the measured ticks and past them (1/8192 A).
+FFWD_KNOTS = [(k % 7) * 300 - 900 for k in range(2 * TICKS // 16)]
 EXCEPTION_FRAME = 32  # eight words, no FPU context (soft-float image)
 # Cortex-M4 interrupt entry (12 cycles, stacking and vector fetch) and exit (taken as the
 # same): not part of a traced call, added per interrupt to the work per millisecond.
@@ -109,10 +112,13 @@ def running_target() -> Target:
     for name, value in [("telem_signals", (1 << len(p.SIGNALS)) - 1), ("telem_decimation", 1),
                         ("can_heartbeat_ms", 1), ("can_telem_ms", 1), ("link_timeout_ms", 0),
                         # No plant moves the angle: the law saturates, and must not trip.
-                        ("i2t_limit", p.PARAMS["i2t_limit"].max), ("mode", "traj")]:
+                        ("i2t_limit", p.PARAMS["i2t_limit"].max), ("mode", "traj"),
+                        ("ffwd", "on")]:
         seq += 1
         set_param(t, scratch, seq, name, value)
-    for name, args_ in [("traj_preset", {"speed": 2}), ("arm", {}), ("run", {})]:
+    for name, args_ in [("ffwd_clear", {"knot_ticks": 16, "hold_ticks": 0}),
+                        ("ffwd_append", {"offset": 0, "knots": FFWD_KNOTS}),
+                        ("traj_preset", {"speed": 2}), ("arm", {}), ("run", {})]:
         seq += 1
         command(t, scratch, seq, name, **args_)
     finish_dma(t, bytearray())  # the acks
