@@ -3,7 +3,7 @@
 // SPDX-License-Identifier: MIT
 #include "estimator.h" // struct estimator
 
-void estimator_init(struct estimator *est, const struct estimator_config *cfg)
+CORE_INIT void estimator_init(struct estimator *est, const struct estimator_config *cfg)
 {
     uint8_t order = cfg->prefilter_order;
     est->order = (order > EST_MAX_ORDER) ? EST_MAX_ORDER : order;

@@ -19,6 +19,10 @@ typedef int32_t q31_t;
 
 static const q16_t Q16_ONE = 65536;
 
+// On an init function: it runs when a law is built, never in the tick, so it is
+// compiled for size (the core's flash goal, docs/target-cost.md), not speed.
+#define CORE_INIT __attribute__((cold))
+
 // Saturate a 64-bit intermediate to int32.
 // Scaling and Overflow: none; values outside int32 clamp to INT32_MIN/MAX.
 // Comparing the value with its own low word is one compare of the high word on

@@ -4,7 +4,7 @@
 #include "lsmc.h"  // struct lsmc
 #include "gains.h" // gain_clamp
 
-void lsmc_init(struct lsmc *c, const struct lsmc_config *cfg)
+CORE_INIT void lsmc_init(struct lsmc *c, const struct lsmc_config *cfg)
 {
     estimator_init(&c->est, &cfg->est);
     tde_init(&c->tde, &cfg->tde, c->est.delay);

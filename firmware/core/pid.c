@@ -4,7 +4,7 @@
 #include "pid.h"   // struct pid
 #include "gains.h" // gain_clamp, output_limit_clamp
 
-void pid_init(struct pid *c, const struct pid_config *cfg)
+CORE_INIT void pid_init(struct pid *c, const struct pid_config *cfg)
 {
     estimator_init(&c->est, &cfg->est);
     c->kp = gain_clamp(cfg->kp, GAIN_RATE_MAX);

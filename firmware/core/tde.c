@@ -4,7 +4,7 @@
 #include "tde.h"   // struct tde
 #include "gains.h" // output_limit_clamp
 
-void tde_init(struct tde *tde, const struct tde_config *cfg, uint8_t delay)
+CORE_INIT void tde_init(struct tde *tde, const struct tde_config *cfg, uint8_t delay)
 {
     tde->mbar_q40 = clamp_i32(cfg->mbar, 0, MBAR_MAX_Q31) * 512;
     tde->eta_alpha = (cfg->eta_alpha < 0) ? 0 : cfg->eta_alpha;

@@ -14,7 +14,7 @@ static const q16_t FF_LEAD_MAX = 10 * 65536;    // [s]
 // which times the lead would flip the feed-forward; after the filter ~0.08 deg/s^2.
 static const q31_t FF_LEAD_ALPHA = 26817225;
 
-void tdesmc_init(struct tdesmc *c, const struct tdesmc_config *cfg)
+CORE_INIT void tdesmc_init(struct tdesmc *c, const struct tdesmc_config *cfg)
 {
     estimator_init(&c->est, &cfg->est);
     tde_init(&c->tde, &cfg->tde, c->est.delay);
