@@ -7,6 +7,7 @@ SPDX-License-Identifier: MIT
 """
 
 import math
+import pathlib
 import re
 from fractions import Fraction
 
@@ -21,6 +22,7 @@ from smactl.wire.errors import BadInputError
 from smactl.wire.ffwd import CAPACITY, KNOT_SCALE, Profile
 from smactl.wire.fixedpoint import to_q16
 
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 HOLD = 30.0
 KNOT_MAX = 2 * KNOT_SCALE
 
@@ -256,3 +258,15 @@ def test_profile_is_public_where_the_api_and_sitl_are():
 
     assert smactl.api.Profile is Profile and smactl.sitl.Profile is Profile
     assert "Profile" in smactl.api.__all__ and "Profile" in smactl.sitl.__all__
+
+
+def test_make_size_reports_the_profiles_ram_from_the_board_image():
+    """The board image reserves exactly CAPACITY int16 knots, and a 60 s profile takes
+    60000 / 16 of them at 16 ms. Mutations caught: the knots counted as bytes (half the
+    capacity), the 60 s figure taken at 32 ms for both spacings."""
+    import size  # firmware/tools, on pytest's pythonpath
+
+    ram = size.profile_ram(str(ROOT / "build" / "stm32f4" / "smactl.elf"))
+    assert ram["bytes"] == 2 * CAPACITY and ram["capacity_knots"] == CAPACITY
+    assert ram["knots_for_seconds"] == {"16": 3750, "32": 1875}
+    assert ram["bytes_for_seconds"] == {"16": 7500, "32": 3750}

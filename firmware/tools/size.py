@@ -8,7 +8,9 @@ Bytes come from arm-none-eabi-size and the objects' symbol tables, stack from
 bench image (tests/arm/bench.c) in Unicorn as a Cortex-M4: bench_prepare brings every
 law to steady state mid-trajectory, then each <law>_step is called on its own and
 every instruction it executes, callees included, is counted. Cycles are only a model
-estimate (zero wait states, Cortex-M4 TRM timings), never a measurement.
+estimate (zero wait states, Cortex-M4 TRM timings), never a measurement. With --image
+(the board image), also the RAM of the feed-forward profile's knots and what a 60 s
+profile of it takes.
 """
 
 import argparse
@@ -43,6 +45,12 @@ MEASURED_TICKS = 100  # consecutive steps for the min/max beside the single step
 LUT_PROBE_Q16 = 0x8000  # 0.5: interpolates inside the tables
 # The bench's reference of a tick: the sequence and the move it evaluates.
 REFERENCE_FUNCTIONS = ("traj_seq_eval", "traj_eval")
+
+# The feed-forward profile in the board image (firmware/app/ffwd_play.c): int16 knots,
+# 16 or 32 ticks apart (firmware/core/ffwd.h).
+PROFILE_SYMBOL = "knots"
+PROFILE_KNOT_TICKS = (16, 32)
+PROFILE_SECONDS = 60
 
 # tests/arm/mps2-an386.ld: SSRAM1 holds the image, SSRAM2 .bss and the stack.
 MEMORY_REGIONS = [(0x00000000, 4 << 20), (0x20000000, 2 << 20)]
@@ -222,6 +230,21 @@ def measure(prefix: str, lib_dir: pathlib.Path, bench_elf: str) -> dict:
     return result
 
 
+def profile_ram(image: str) -> dict:
+    """The bytes the board image reserves for the profile's knots, and how many of them
+    (knots, bytes) a PROFILE_SECONDS profile takes at each knot spacing."""
+    with open(image, "rb") as f:
+        symbols = ELFFile(f).get_section_by_name(".symtab")
+        (symbol,) = [s for s in symbols.iter_symbols() if s.name == PROFILE_SYMBOL]
+        reserved = symbol["st_size"]
+    knot_bytes = 2
+    used = {ticks: PROFILE_SECONDS * 1000 // ticks for ticks in PROFILE_KNOT_TICKS}
+    return {"bytes": reserved, "capacity_knots": reserved // knot_bytes,
+            "seconds": PROFILE_SECONDS,
+            "knots_for_seconds": {str(t): n for t, n in used.items()},
+            "bytes_for_seconds": {str(t): n * knot_bytes for t, n in used.items()}}
+
+
 def goals(result: dict) -> dict[str, dict]:
     """Each budget with its limit, the measured value (the worst step over the ticks) and
     whether it is met."""
@@ -249,6 +272,12 @@ def print_summary(r: dict) -> None:
     print(f"reference (traj_seq_eval, once a tick; a cooling preview adds one): {low}-{high}")
     print("stack: " + ", ".join(f"{k} {v['self']} self / {v['worst_case']} worst"
                                 for k, v in r["stack_bytes"].items()))
+    if "profile_ram" in r:
+        ram = r["profile_ram"]
+        print(f"feed-forward profile: {ram['bytes']} bytes of .bss for "
+              f"{ram['capacity_knots']} knots; a {ram['seconds']} s profile takes "
+              + ", ".join(f"{ram['bytes_for_seconds'][t]} bytes ({n} knots) at {t} ms"
+                          for t, n in ram["knots_for_seconds"].items()))
     for goal, g in r["goals"].items():
         print(f"goal {goal}: {g.get('worst', g.get('value'))} <= {g['limit']}: "
               f"{'met' if g['met'] else 'MISSED'}")
@@ -260,8 +289,11 @@ def main() -> None:
     parser.add_argument("--lib-dir", type=pathlib.Path, required=True)
     parser.add_argument("--bench", required=True)
     parser.add_argument("--out", type=pathlib.Path, required=True)
+    parser.add_argument("--image", help="the board image (the profile's RAM)")
     args = parser.parse_args()
     result = measure(args.prefix, args.lib_dir, args.bench)
+    if args.image:
+        result["profile_ram"] = profile_ram(args.image)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     print_summary(result)
     print(f"wrote {args.out}")
