@@ -7,6 +7,7 @@ SPDX-License-Identifier: MIT
 """
 
 import math
+import pathlib
 import re
 from fractions import Fraction
 
@@ -21,6 +22,7 @@ from smactl.wire.errors import BadInputError
 from smactl.wire.ffwd import CAPACITY, KNOT_SCALE, Profile
 from smactl.wire.fixedpoint import to_q16
 
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 HOLD = 30.0
 KNOT_MAX = 2 * KNOT_SCALE
 
@@ -130,6 +132,18 @@ def test_the_profile_shows_in_u_one_for_one_and_stays_out_of_the_tde_history(cls
     shifted = steps(tde_law(cls, 0.8), 0.5, 40)
     assert plain[-1] > plain[0]  # the feedback moves: the test sees more than a constant
     assert [b - a for a, b in zip(plain, shifted, strict=True)] == [to_q16(0.5)] * 40
+
+
+@pytest.mark.parametrize("cls", [TdesmcGains, LsmcGains])
+def test_a_reset_under_a_profile_is_bumpless(cls):
+    """The caller sets ffwd, then resets with the applied output u that includes it (a
+    mode change while a profile plays): at the reference, the output stays u over five
+    delays. Mutation caught: tde_reset putting u (not u - ffwd) into the history and
+    eta-hat (u + ffwd for the first n ticks)."""
+    c = Law(cls(mbar=6e-4, eta_hz=20.0, meas=Measurement(1, 5.0, 8)))
+    c.state.ffwd = to_q16(0.5)
+    c.reset(HOLD, 1.1)
+    assert steps(c, 0.5, 40, error=0.0) == [to_q16(1.1)] * 40
 
 
 def test_pid_adds_the_profile_after_its_sum_and_takes_over_bumplessly():
@@ -244,3 +258,15 @@ def test_profile_is_public_where_the_api_and_sitl_are():
 
     assert smactl.api.Profile is Profile and smactl.sitl.Profile is Profile
     assert "Profile" in smactl.api.__all__ and "Profile" in smactl.sitl.__all__
+
+
+def test_make_size_reports_the_profiles_ram_from_the_board_image():
+    """The board image reserves exactly CAPACITY int16 knots, and a 60 s profile takes
+    60000 / 16 of them at 16 ms. Mutations caught: the knots counted as bytes (half the
+    capacity), the 60 s figure taken at 32 ms for both spacings."""
+    import size  # firmware/tools, on pytest's pythonpath
+
+    ram = size.profile_ram(str(ROOT / "build" / "stm32f4" / "smactl.elf"))
+    assert ram["bytes"] == 2 * CAPACITY and ram["capacity_knots"] == CAPACITY
+    assert ram["knots_for_seconds"] == {"16": 3750, "32": 1875}
+    assert ram["bytes_for_seconds"] == {"16": 7500, "32": 3750}
