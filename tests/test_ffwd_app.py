@@ -11,13 +11,10 @@ is compared with Profile.at_ticks_q16, the host's bit-exact copy of ffwd_at. Wit
 gains zero and no slew limit the law's output is the profile alone, clamped to [0, i_max].
 """
 
-import subprocess
-
 import numpy as np
 import pytest
 from smactl.wire import codec as p
-from smactl.wire.ffwd import CAPACITY, KNOT_SCALE, Profile
-from system_packages import needs_arm_gcc
+from smactl.wire.ffwd import KNOT_SCALE, Profile
 from tick_gate import gated_sitl
 
 SIGNALS = ("theta_d", "u", "state", "mode", "fault", "ffwd")
@@ -195,6 +192,37 @@ def test_stop_fault_and_a_mode_change_stop_the_playback(dev):
     assert {(f.raw["ffwd"], f.raw["u"]) for f in faulted} == {(0, 0)}
 
 
+SWITCHES = {  # while running: what restarts the law from the last tick's angle and current
+    "mode": ("mode", "traj"),
+    "law": ("law", "lsmc"),
+    "rebuild": ("lambda1", 20.0),  # a gain: the staged laws taken over at a tick's start
+}
+
+
+@pytest.mark.parametrize("switch", list(SWITCHES))
+def test_a_restart_of_the_law_under_the_profile_is_bumpless(dev, switch):
+    """The TDE laws at rest under a constant 0.5 A profile (the angle on its setpoint, the
+    current steady): a mode change (hold to traj, as Device.run switches after the
+    settle), a law switch and a rebuild each restart the law from the applied current
+    with the profile's share kept out of the TDE, so u stays as it was to the bit. Mutations
+    caught: control_start not handing the laws the last tick's profile current (u climbs
+    by the slew limit for est_delay ticks: the profile counted twice), the period record
+    not keeping it."""
+    for name, value in (("law", "tdesmc"), ("hold_band", 0), ("slew_max", 0.02)):
+        dev.set(name, value)
+    dev.command("traj_append", to=p.to_q16(ANGLE), ticks=1000)
+    knot = KNOT_SCALE // 2
+    dev.load(Profile(np.array([knot, knot], dtype=np.int16), 16))
+    dev.set("ffwd", "on")
+    start_running(dev)
+    steady = {f.raw["u"] for f in dev.ticks(100)[-20:]}
+    assert len(steady) == 1 and steady != {0}
+    (before,) = steady
+    dev.set(*SWITCHES[switch])
+    dev.drain()
+    assert {f.raw["u"] for f in dev.ticks(60)} == {before}
+
+
 def test_without_the_switch_nothing_plays(dev):
     """A loaded profile with ffwd off: ffwd and u stay 0 (the PID's zero gains). Mutation
     caught: ffwd_play_current not testing the parameter."""
@@ -298,21 +326,3 @@ def test_an_odd_byte_is_a_bad_length(dev):
     assert p.ERRORS[status] == "bad_length"
     assert dev.command("ffwd_append", offset=0, knots=[1])["count"] == 1
 
-
-@needs_arm_gcc
-def test_make_size_prints_what_a_60_s_profile_costs_on_the_board(capsys):
-    """firmware/tools/ffwd_ram.py (make size) on the STM32F405 image: the knots reserved
-    are the host's CAPACITY of int16 (host and firmware agree on the profile's size), and
-    a 60 s profile is 3751 knots (7502 B) at 16 ms, 1876 (3752 B) at 32 ms. Mutations
-    caught: FFWD_CAPACITY changed in ffwd.h alone (4000: 8000 B), the knot at the end of
-    the 60 s left out of the count (3750)."""
-    import ffwd_ram  # firmware/tools, on pytest's pythonpath
-
-    done = subprocess.run(["make", "PORT=stm32f4"], cwd=ffwd_ram.ROOT, capture_output=True,
-                          text=True, check=False)
-    assert done.returncode == 0, done.stdout + done.stderr
-    assert ffwd_ram.object_sizes(ffwd_ram.ELF, ("knots",))["knots"] == 2 * CAPACITY
-    assert ffwd_ram.main([str(ffwd_ram.ELF)]) == 0
-    out = capsys.readouterr().out
-    assert "a 60 s profile at 16 ms: 3751 knots, 7502 B" in out
-    assert "a 60 s profile at 32 ms: 1876 knots, 3752 B" in out

@@ -123,7 +123,7 @@ void app_tick(void)
     // before they are written.
     struct period_record *rec = period_begin(start, &tick);
     if (control_take_staged() && state_get() == STATE_RUNNING)
-        control_start(rec->angle, rec->u); // bumplessly, from the last tick's angle and current
+        control_start(rec->angle, rec->u, rec->ffwd); // bumplessly, from the last tick's
     uint32_t faults = safety_loop(v, rec->loop_us);
     rec->adc = hal_adc_sample();
     rec->angle_raw = io_adc_angle(rec->adc, v[P_ADC_ZERO_CODE], v[P_ADC_ZERO_ANGLE],
@@ -147,6 +147,7 @@ void app_tick(void)
     if (state != STATE_RUNNING)
         u = 0;
     rec->u = u;
+    rec->ffwd = state == STATE_RUNNING ? ffwd : 0;
     rec->theta_d = ref.angle;
     rec->angle = sig.angle_filtered;
     rec->dac = io_dac_code(u, v[P_DAC_ZERO_CODE], v[P_DAC_COUNTS_PER_AMP], DAC_FULL_SCALE);
@@ -160,7 +161,7 @@ void app_tick(void)
         [SIG_S] = sig.surface, [SIG_U] = u, [SIG_ETA_HAT] = sig.eta_hat,
         [SIG_STATE] = (int32_t)reported, [SIG_MODE] = v[P_MODE], [SIG_FAULT] = (int32_t)fault,
         [SIG_LOOP_US] = (int32_t)rec->loop_us, [SIG_ADC] = rec->adc, [SIG_DAC] = rec->dac,
-        [SIG_FFWD] = state == STATE_RUNNING ? ffwd : 0,
+        [SIG_FFWD] = rec->ffwd,
     };
     telemetry_tick(v, tick, signals);
     canbus_tick(v, signals);

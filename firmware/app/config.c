@@ -20,7 +20,7 @@ static int restart_dependents(int index)
         || index == P_ADC_DEG_PER_COUNT)
         safety_sensor_restart(); // a new calibration moves the angle: not a sensor jump
     if (index == P_LAW && running) {
-        control_start(last->angle, last->u); // bumpless switch to the newly selected law
+        control_start(last->angle, last->u, last->ffwd); // bumpless switch to the new law
         return 0;
     }
     if (index == P_MODE && running) {
@@ -28,7 +28,7 @@ static int restart_dependents(int index)
         // jump to the measured angle while, e.g., a stream's first setpoint is due.
         reference_start(period_now() + 1u, last->theta_d, last->u);
         if (param_values()[P_MODE] != MODE_OPENLOOP)
-            control_start(last->angle, last->u);
+            control_start(last->angle, last->u, last->ffwd);
         return 0;
     }
     return !(index == P_MODE || index == P_TELEM_SIGNALS || index == P_TELEM_DECIMATION

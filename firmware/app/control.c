@@ -77,18 +77,22 @@ int control_take_staged(void)
     return 1;
 }
 
-void control_start(q16_t angle, q16_t u)
+// The laws' resets read the profile's current in u from their ffwd input.
+void control_start(q16_t angle, q16_t u, q16_t ffwd)
 {
     struct control *c = &active;
     c->law = (uint8_t)param_values()[P_LAW];
     switch (c->law) {
     case LAW_TDESMC:
+        c->tdesmc.ffwd = ffwd;
         tdesmc_reset(&c->tdesmc, angle, u);
         break;
     case LAW_LSMC:
+        c->lsmc.ffwd = ffwd;
         lsmc_reset(&c->lsmc, angle, u);
         break;
     default:
+        c->pid.ffwd = ffwd;
         pid_reset(&c->pid, angle, u);
         break;
     }

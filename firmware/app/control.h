@@ -19,8 +19,9 @@ void control_stage(void);
 int control_take_staged(void);
 
 // Start (or switch to) the law selected by the parameter from rest at angle under current
-// u. The tick, or the poll with the tick masked.
-void control_start(q16_t angle, q16_t u);
+// u, of which ffwd is the feed-forward profile's (kept out of the law's own part). The
+// tick, or the poll with the tick masked.
+void control_start(q16_t angle, q16_t u, q16_t ffwd);
 
 // One period of the active law with the feed-forward current ffwd [A] (|ffwd| <= 4 A)
 // added before its output limit; fills sig with its internal signals.

@@ -12,6 +12,7 @@ struct period_record {
     q16_t angle_raw;   // the sample [deg]
     q16_t angle;       // filtered angle [deg] (raw while not running)
     q16_t u;           // current applied [A]
+    q16_t ffwd;        // the feed-forward profile's current in it [A]
     q16_t theta_d;     // reference [deg]
     uint16_t adc, dac; // converter codes
     uint32_t loop_us;  // duration of the tick's work [us]

@@ -64,7 +64,7 @@ static void start_afresh(void)
 {
     const struct period_record *last = period_last();
     control_take_staged();
-    control_start(last->angle_raw, 0);
+    control_start(last->angle_raw, 0, 0);
     reference_start(period_now() + 1u, last->angle_raw, 0);
 }
 

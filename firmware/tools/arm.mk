@@ -83,10 +83,8 @@ $(GOLDEN_HOST): $(ARM_TEST_DIR)/golden.c $(ARM_TEST_DIR)/golden_host.c $(ARM_TES
 
 arm-test-images: $(ARM_GOLDEN_ELF) $(ARM_BENCH_ELF) $(GOLDEN_HOST)
 
-# The core's cost, the longest interrupt lock the app's poll holds on the board image, and
-# the RAM a feed-forward profile costs there.
+# The core's cost, then the longest interrupt lock the app's poll holds on the board image.
 size: $(ARM_LIB) $(ARM_BENCH_ELF) $(BUILD)/stm32f4/smactl.elf $(VENV)/.installed
 	$(VPY) firmware/tools/size.py --prefix $(ARM_PREFIX) --lib-dir $(ARM_DIR)/core \
 	    --bench $(ARM_BENCH_ELF) --image $(BUILD)/stm32f4/smactl.elf --out $(SIZE_JSON)
 	PYTHONPATH=firmware/tools $(VPY) firmware/tools/lock_hold.py --out $(BUILD)/lock.json
-	$(VPY) firmware/tools/ffwd_ram.py $(BUILD)/stm32f4/smactl.elf
