@@ -257,10 +257,12 @@ def test_cli_run_with_a_profile_and_sigint_leaves_the_switch_off(tmp_path, profi
 
 
 @pytest.mark.parametrize("command", ["run", "stream"])
-def test_the_cli_passes_the_profile_file_on(tmp_path, monkeypatch, profile_csv, command):
+def test_the_cli_passes_the_profile_file_on(tmp_path, monkeypatch, profile_csv, command,
+                                            capsys):
     """`run ... --ffwd P.csv` and `stream ... --ffwd P.csv` hand the file's profile to
-    Device.run / Device.stream (here recorded, on a real SITL session). Mutation caught:
-    the command reading the file but not passing it (ffwd=None)."""
+    Device.run / Device.stream (here recorded, on a real SITL session) and say so in
+    their summary line. Mutation caught: the command reading the file but not passing it
+    (ffwd=None)."""
     from smactl import cli
 
     passed = []
@@ -276,3 +278,5 @@ def test_the_cli_passes_the_profile_file_on(tmp_path, monkeypatch, profile_csv, 
     with Sitl("--realtime") as sitl:
         assert cli.main(["-d", sitl.uart, command, target, "--ffwd", str(profile_csv)]) == 0
     assert passed == [Profile.load(profile_csv)]
+    assert capsys.readouterr().out.endswith(
+        " from device tick 0 with a feed-forward profile of 40 knots every 16 ms\n")

@@ -324,6 +324,12 @@ def _read_profile(args: argparse.Namespace):
     return Profile.load(args.ffwd)
 
 
+def _with_profile(ffwd) -> str:
+    """What the summary line adds for a run with a feed-forward profile."""
+    return "" if ffwd is None else \
+        f" with a feed-forward profile of {ffwd.knots.size} knots every {ffwd.knot_ticks} ms"
+
+
 def run(args: argparse.Namespace) -> int:
     trajectory = args.trajectory if args.trajectory in p.PAPER_PRESETS else \
         _read_moves(args.trajectory)
@@ -331,7 +337,7 @@ def run(args: argparse.Namespace) -> int:
     with _running_session(args) as running:
         _warn_no_watchdog(running.dev)
         r = running.dev.run(trajectory, start=args.start, settle_s=args.settle, ffwd=ffwd)
-        print(f"played {r.ticks} ticks from device tick {r.start_tick}")
+        print(f"played {r.ticks} ticks from device tick {r.start_tick}{_with_profile(ffwd)}")
     return 0
 
 
@@ -343,7 +349,8 @@ def stream(args: argparse.Namespace) -> int:
         _warn_no_watchdog(dev)
         dev.check_stroke(low, high)
         r = dev.stream((raw / p.Q16 for raw in setpoints), settle_s=args.settle, ffwd=ffwd)
-        print(f"streamed {r.ticks} setpoints from device tick {r.start_tick}")
+        print(f"streamed {r.ticks} setpoints from device tick {r.start_tick}"
+              f"{_with_profile(ffwd)}")
     return 0
 
 
