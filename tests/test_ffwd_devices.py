@@ -261,8 +261,8 @@ def test_the_cli_passes_the_profile_file_on(tmp_path, monkeypatch, profile_csv, 
                                             capsys):
     """`run ... --ffwd P.csv` and `stream ... --ffwd P.csv` hand the file's profile to
     Device.run / Device.stream (here recorded, on a real SITL session) and say so in
-    their summary line. Mutation caught: the command reading the file but not passing it
-    (ffwd=None)."""
+    their summary line. Mutations caught: the command reading the file but not passing it
+    (ffwd=None), the summary line leaving the profile out."""
     from smactl import cli
 
     passed = []
