@@ -77,37 +77,45 @@ int control_take_staged(void)
     return 1;
 }
 
-void control_start(q16_t angle, q16_t u)
+// The laws' resets read the profile's current in u from their ffwd input.
+void control_start(q16_t angle, q16_t u, q16_t ffwd)
 {
     struct control *c = &active;
     c->law = (uint8_t)param_values()[P_LAW];
     switch (c->law) {
     case LAW_TDESMC:
+        c->tdesmc.ffwd = ffwd;
         tdesmc_reset(&c->tdesmc, angle, u);
         break;
     case LAW_LSMC:
+        c->lsmc.ffwd = ffwd;
         lsmc_reset(&c->lsmc, angle, u);
         break;
     default:
+        c->pid.ffwd = ffwd;
         pid_reset(&c->pid, angle, u);
         break;
     }
 }
 
-q16_t control_step(const struct traj_point *ref, q16_t angle, struct ctrl_signals *sig)
+q16_t control_step(const struct traj_point *ref, q16_t angle, q16_t ffwd,
+                   struct ctrl_signals *sig)
 {
     struct control *c = &active;
     q16_t u;
     switch (c->law) {
     case LAW_TDESMC:
+        c->tdesmc.ffwd = ffwd;
         u = tdesmc_step(&c->tdesmc, ref, angle);
         *sig = c->tdesmc.sig;
         break;
     case LAW_LSMC:
+        c->lsmc.ffwd = ffwd;
         u = lsmc_step(&c->lsmc, ref, angle);
         *sig = c->lsmc.sig;
         break;
     default:
+        c->pid.ffwd = ffwd;
         u = pid_step(&c->pid, ref, angle);
         *sig = c->pid.sig;
         break;

@@ -24,10 +24,12 @@ struct lsmc {
     q16_t lambda1;
     q16_t damping;   // lambda1 + lambda2 [1/s]
     q16_t stiffness; // lambda1 * lambda2 [1/s^2], saturated at 32768
+    q16_t ffwd;      // profile current [A] the caller sets before each step, |.| <= 4 A
     struct ctrl_signals sig;
 };
 
 void lsmc_init(struct lsmc *c, const struct lsmc_config *cfg);
+// Bumpless start as tdesmc_reset: u [A] includes ffwd, which the TDE keeps out.
 void lsmc_reset(struct lsmc *c, q16_t angle, q16_t u);
 // Scaling and Overflow: as tdesmc_step.
 q16_t lsmc_step(struct lsmc *c, const struct traj_point *ref, q16_t angle);

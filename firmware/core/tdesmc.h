@@ -41,6 +41,8 @@ struct tdesmc {
     q16_t ivf_gain;        // [1/s]
     q16_t ivf_error;       // ideal less measured velocity [deg/s]
     q16_t ivf_velocity;    // the measured velocity of the last step [deg/s]
+    q16_t ffwd;            // profile current [A] the caller sets before each step (ffwd.h),
+                           // |ffwd| <= 4 A; 0 after init
     uint8_t holding;       // 1 while hold-and-track keeps the output
     uint8_t extended;      // 1 if ff_lead or ivf_gain is set
     struct ctrl_signals sig;
@@ -49,7 +51,8 @@ struct tdesmc {
 // Gains outside their ranges are clamped into them.
 void tdesmc_init(struct tdesmc *c, const struct tdesmc_config *cfg);
 
-// Bumpless start: the plant rests at angle [deg] under current u [A].
+// Bumpless start: the plant rests at angle [deg] under current u [A], of which ffwd
+// (the profile's current the caller last set, 0 after init) is kept out of the TDE.
 void tdesmc_reset(struct tdesmc *c, q16_t angle, q16_t u);
 
 // One control period: reference point and measured angle [deg, Q16.16] in,
