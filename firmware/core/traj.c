@@ -49,20 +49,25 @@ void traj_eval(const struct traj_move *m, uint32_t tick, struct traj_point *out)
         out->accel = 0;
         return;
     }
-    // tick < ticks < 2^32, inv_ticks < 2^48 / ticks: the product is below 2^48.
-    int64_t tau = (int64_t)(((uint64_t)tick * m->inv_ticks_q48) >> 18);
-    int64_t tau2 = rshift_round_i64(tau * tau, 30u);
-    int64_t one_minus = Q30_ONE - tau;
+    // tick < ticks < 2^32 and inv_ticks within half a unit of 2^48 / ticks: the product
+    // stays within 2^48 (1 + 2^-17), so tau, and each Q2.30 value below but the two
+    // wider ones, fits int32, and their products are single 32 x 32 -> 64 multiplies.
+    int32_t tau = (int32_t)(((uint64_t)tick * m->inv_ticks_q48) >> 18);
+    int32_t tau2 = (int32_t)rshift_round_i64((int64_t)tau * tau, 30u);
+    int32_t one_minus = (int32_t)Q30_ONE - tau;
     // p = tau^3 (10 - 15 tau + 6 tau^2); p' = 30 tau^2 (1 - tau)^2;
-    // p'' = 60 tau (1 - tau)(1 - 2 tau). All Q2.30 (|p'| <= 1.875, |p''| <= 5.78).
-    int64_t tau3 = rshift_round_i64(tau2 * tau, 30u);
-    int64_t p = rshift_round_i64(tau3 * (10 * Q30_ONE - 15 * tau + 6 * tau2), 30u);
-    int64_t om2 = rshift_round_i64(one_minus * one_minus, 30u);
-    int64_t dp = 30 * rshift_round_i64(tau2 * om2, 30u);
-    int64_t tau_om = rshift_round_i64(tau * one_minus, 30u);
-    int64_t ddp = 60 * rshift_round_i64(tau_om * (Q30_ONE - 2 * tau), 30u);
-    out->angle = sat_i32((int64_t)m->from + rshift_round_i64(p * m->delta, 30u));
-    out->velocity = sat_i32(rshift_round_i64(dp * m->velocity_scale, 30u));
+    // p'' = 60 tau (1 - tau)(1 - 2 tau). All Q2.30 (|p'| <= 1.875, |p''| <= 5.78): the
+    // bracket of p (<= 10) and p'' need int64.
+    int32_t tau3 = (int32_t)rshift_round_i64((int64_t)tau2 * tau, 30u);
+    int32_t p = (int32_t)rshift_round_i64(
+        tau3 * (10 * Q30_ONE - 15 * (int64_t)tau + 6 * (int64_t)tau2), 30u);
+    int32_t om2 = (int32_t)rshift_round_i64((int64_t)one_minus * one_minus, 30u);
+    int32_t dp = 30 * (int32_t)rshift_round_i64((int64_t)tau2 * om2, 30u);
+    int32_t tau_om = (int32_t)rshift_round_i64((int64_t)tau * one_minus, 30u);
+    // 1 - 2 tau as one_minus - tau: 2 tau could pass INT32_MAX at the move's end.
+    int64_t ddp = 60 * rshift_round_i64((int64_t)tau_om * (one_minus - tau), 30u);
+    out->angle = sat_i32((int64_t)m->from + rshift_round_i64((int64_t)p * m->delta, 30u));
+    out->velocity = sat_i32(rshift_round_i64((int64_t)dp * m->velocity_scale, 30u));
     out->accel = sat_i32(rshift_round_i64(ddp * m->accel_scale, 38u));
 }
 
