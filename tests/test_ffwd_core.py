@@ -71,8 +71,7 @@ def test_ffwd_at_matches_its_definition(shift, count):
 def test_profile_at_ticks_is_bit_exact_with_the_c(knot_ticks):
     """Profile.at_ticks_q16 (numpy) equals ffwd_at tick for tick, over the profile and
     past it, and at_ticks is the same divided by 2^16. Mutations caught: the numpy
-    rounding half dropped, the last knot taken as knots[i] past the end, the shift taken
-    as 4 for 32-tick knots."""
+    rounding half dropped, the shift taken as 4 for 32-tick knots."""
     rng = np.random.default_rng(knot_ticks)
     p = Profile.from_amps(rng.uniform(-2.0, 2.0, 300), knot_ticks)
     n = p.ticks + 3 * knot_ticks
@@ -86,8 +85,7 @@ def test_profile_at_ticks_is_bit_exact_with_the_c(knot_ticks):
 @pytest.mark.parametrize("law", ["tdesmc", "lsmc", "pid"])
 def test_a_zero_profile_leaves_the_closed_loop_as_without_one(law):
     """Bit-exact, in u and in the plant. Mutation caught: ffwd_at's rounding half as
-    1 << shift (every tick 1/65536 A more), the loop's knots read from tick - settle
-    wrapped (a zero profile is still zero: see the next test for that one)."""
+    1 << shift (every tick 1/65536 A more)."""
     gains = closed_loop.DEFAULT_TDESMC if law == "tdesmc" else None
     plain = closed_loop.run(law, gains, "high", ticks=3000)
     zero = closed_loop.run(law, gains, "high", ticks=3000, ffwd=Profile.from_amps([0.0] * 200))
@@ -149,8 +147,7 @@ def test_a_reset_under_a_profile_is_bumpless(cls):
 def test_pid_adds_the_profile_after_its_sum_and_takes_over_bumplessly():
     """From no current, u moves by exactly the profile; from a held current, the takeover
     back-calculates the integral less the profile, so the first output is the held one.
-    Mutations caught: the takeover's `- c->ffwd` dropped (first output jumps by c), the
-    profile fed into the integral (the difference grows each tick)."""
+    Mutation caught: the takeover's `- c->ffwd` dropped (the first output jumps by c)."""
     def pid(start_a: float) -> Law:
         c = Law(PidGains(meas=Measurement(1, 5.0, 1)))
         c.reset(HOLD - 0.1, start_a)

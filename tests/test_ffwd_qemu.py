@@ -29,10 +29,9 @@ def image():
 def test_the_emulated_stm32f405_plays_the_profile_as_the_host_loop(law):
     """The paper's high-speed run with a profile of the law's own shape (half its current
     without one): theta_d, the measured angle, u and the true angle identical every tick,
-    and u differs from the run without the profile. Mutations caught: the Arm build's
-    ffwd_at shift or rounding differing from the host's (a Q16.16 bit of u), the app's
-    player starting the profile at the settle's start, cobs_encode's DSP zero finder
-    misplacing a code (frames lost: telemetry_dropped or fewer ticks)."""
+    and u differs from the run without the profile. Mutations caught: the app's player
+    ignoring the hold (the profile starts with the settle), cobs_encode's DSP zero finder
+    reading the wrong GE bits (frames lost)."""
     gains = closed_loop.DEFAULT_GAINS[law]
     profile = model_like_profile(law)
     wire = via_qemu.run(law, gains, "high", seed=1, ffwd=profile)

@@ -57,10 +57,9 @@ def long_moves_past_one() -> list[int]:
 
 @pytest.mark.parametrize("ticks", long_moves_past_one())
 def test_the_last_ticks_of_a_long_move_match_the_int64_definition(ticks):
-    """Under UBSan (the host's core build aborts on any report): 1 - 2 tau formed as
-    2 tau in int32 would overflow when tau passes 2^30. Mutations caught: (Q30 - 2 * tau)
-    in int32 (UBSan aborts the run), tau2 or dp rounded with another shift (the values
-    differ from the definition)."""
+    """The phase passes 2^30 at the last tick, where 2 tau in int32 would overflow (1 - 2 tau
+    is formed as one_minus - tau). Mutation caught: dp rounded with another shift (the
+    values differ from the definition)."""
     move = ffi.new("struct traj_move *")
     frm, to = -(40 << 16), 90 << 16
     lib.traj_move_quintic(move, frm, to, ticks)
@@ -78,8 +77,8 @@ def test_the_last_ticks_of_a_long_move_match_the_int64_definition(ticks):
 ])
 def test_every_tick_of_a_move_matches_the_int64_definition(frm, to, ticks):
     """Angle, velocity and acceleration to the bit at every tick. Mutations caught: p''
-    (ddp) in int32 (it reaches 6.2e9 at tau = 0.21 and wraps), dp or tau2 rounded with
-    another shift, p's bracket in int32 (15 tau passes 2^31)."""
+    (ddp) in int32 (it reaches 6.2e9 at tau = 0.21 and wraps), p's bracket's 15 tau in
+    int32 (it passes 2^31; the run fails)."""
     move = ffi.new("struct traj_move *")
     lib.traj_move_quintic(move, frm, to, ticks)
     pt = ffi.new("struct traj_point *")
