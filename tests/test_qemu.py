@@ -96,13 +96,13 @@ def test_smactl_info_works_against_the_emulated_board(tmp_path):
 
 @pytest.mark.slow
 def test_a_plant_that_stops_answering_ends_the_run_with_a_message(monkeypatch):
-    """The paper's plant goes silent 3000 ticks into the run: the host says so and ends."""
+    """The paper's plant goes silent 1000 ticks into the run: the host says so and ends."""
     monkeypatch.setattr(via_sitl, "STALL_S", 2.0)
     silent = threading.Event()
     answer = via_sitl.LockstepPlant.answer
 
     def stalling(self, tick, dac):
-        if self.live_from is not None and tick > self.live_from + 3000:
+        if self.live_from is not None and tick > self.live_from + 1000:
             silent.wait()
         return answer(self, tick, dac)
 
