@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 from smactl import cli
 from smactl.device import api
-from smactl.sim import plantfile
+from smactl.sim import closed_loop, plantfile
 from smactl.sim.foreign import ForeignPlant
 from smactl.sim.plant import PARAMS_FILE, RigParams
-from smactl.study import autotune, characterization, fit
+from smactl.study import autotune, characterization, devtune, fit, tune
 
 
 def run_cli(capsys, *argv) -> tuple[int, str]:
@@ -178,14 +178,21 @@ def test_the_fit_starts_from_what_characterize_measured():
 
 
 @pytest.mark.slow
-def test_autotune_on_a_foreign_plant_end_to_end(tmp_path):
+def test_autotune_on_a_foreign_plant_end_to_end(tmp_path, monkeypatch):
     """Small budgets on the fast foreign plant (kp), through -d external: (the paced
-    SITL). Mutation caught: a stage skipped or its file missing, a params file the device
-    refuses, the computation bound not kept (PSO would run 2 x 4 x 21 evaluations), the
-    device time not counted (characterize's programme alone is 5-7 min), a choice against
-    the device's own measurements."""
+    SITL), the verification's waits shortened (settle 3 s, holds 8 s, reheat 2 + 3 s:
+    the workflow, not the figures, is judged here). Mutation caught: a stage skipped or
+    its file missing, a params file the device refuses, the computation bound not kept
+    (the TDE-HTSMC's PSO would run all 4 x 21 evaluations; a 10 s bound stops it after
+    its first swarms on any machine), the device time not counted (characterize's
+    programme alone is 5-7 min), a choice against the device's own measurements."""
+    monkeypatch.setattr(closed_loop, "SETTLE_S", 3.0)
+    monkeypatch.setattr(tune, "HOLD_S", 8.0)
+    monkeypatch.setattr(tune, "HOLD_SKIP_S", 3.0)
+    monkeypatch.setattr(devtune, "REHEAT_COOL_S", 2.0)
+    monkeypatch.setattr(devtune, "REHEAT_HOLD_S", 3.0)
     budget = autotune.Budget({"pid": 4, "tdesmc": 4}, {"pid": 20, "tdesmc": 20},
-                             compute_s=60.0)
+                             compute_s=10.0)
     out = tmp_path / "at"
     with ForeignPlant("kp") as plant, api.connect(plant.device) as dev:
         r = autotune.run(dev, out, budget, apply=False, jobs=1)
@@ -194,9 +201,9 @@ def test_autotune_on_a_foreign_plant_end_to_end(tmp_path):
     for name in (autotune.SUMMARY_FILE, autotune.VERIFY_FILE, autotune.TUNING_FILE,
                  autotune.PLANT_FILE, autotune.PREDICTION_FIGURE, "char/summary.json"):
         assert (out / name).exists(), name
-    assert r["computation_s"] < 60.0 + 60.0  # the bound, plus the swarm it let start
-    assert any(r["tuning"][law]["stopped_at_bound"] for law in autotune.LAWS) or \
-        r["tuning"]["tdesmc"]["evaluations"] == 4 * 21
+    tdesmc = r["tuning"]["tdesmc"]
+    assert tdesmc["stopped_at_bound"] and 4 <= tdesmc["evaluations"] < 4 * 21
+    assert r["tuning"]["pid"]["evaluations"] <= 4 * 21 and r["computation_s"] > 0
     assert 300 < r["device_s_characterize"] < 480 and r["device_s"] < 25 * 60
     assert set(r["measured"]) == {"current", "autotuned_tdesmc", "autotuned_pid"}
     for m in r["measured"].values():
