@@ -25,6 +25,9 @@ SIGNALS = ("theta_d", "u", "state", "mode", "ffwd")
 MOVES = [(25.0, 0.4), (20.0, 0.4)]  # a short up and down from the preset's 20 deg
 
 
+SETTLE_S = 3.0  # a short settle: the runs are compared tick for tick, a longer one adds nothing
+
+
 def model_like_profile(law: str) -> Profile:
     """Half the current the law drew on the high-speed run without a profile: a profile
     of the right shape and size, so that the run with it differs from the run without."""
@@ -38,14 +41,14 @@ def test_the_sitl_plays_the_profile_as_the_in_process_loop(law):
     """Every tick of the high-speed run with a profile is identical through the SITL
     (app, protocol, pty) and in process, and differs from the run without it. Mutations
     caught: via_sitl loading the profile without the settle as hold_ticks (the profile
-    then plays 15 s early), control.c not passing ffwd to this law."""
+    then plays a settle early), control.c not passing ffwd to this law."""
     gains = closed_loop.DEFAULT_GAINS[law]
     profile = model_like_profile(law)
-    wire = via_sitl.run(law, gains, "high", seed=1, ffwd=profile)
-    local = closed_loop.run(law, gains, "high", seed=1, ffwd=profile)
+    wire = via_sitl.run(law, gains, "high", seed=1, settle_s=SETTLE_S, ffwd=profile)
+    local = closed_loop.run(law, gains, "high", seed=1, settle_s=SETTLE_S, ffwd=profile)
     for key in via_sitl.COMPARED:
         assert np.array_equal(wire[key], local[key]), key
-    plain = closed_loop.run(law, gains, "high", seed=1)
+    plain = closed_loop.run(law, gains, "high", seed=1, settle_s=SETTLE_S)
     assert not np.array_equal(local["u"], plain["u"])
 
 
@@ -55,8 +58,9 @@ def test_the_s626_bridge_plays_the_profile_as_the_in_process_loop():
     of the app). Mutation caught: the player's hold_ticks ignored, in that build."""
     gains = closed_loop.DEFAULT_GAINS["tdesmc"]
     profile = model_like_profile("tdesmc")
-    wire = via_sitl.run("tdesmc", gains, "high", seed=1, start=s626.over_plant, ffwd=profile)
-    local = closed_loop.run("tdesmc", gains, "high", seed=1, ffwd=profile)
+    wire = via_sitl.run("tdesmc", gains, "high", seed=1, start=s626.over_plant,
+                        settle_s=SETTLE_S, ffwd=profile)
+    local = closed_loop.run("tdesmc", gains, "high", seed=1, settle_s=SETTLE_S, ffwd=profile)
     for key in via_sitl.COMPARED:
         assert np.array_equal(wire[key], local[key]), key
 

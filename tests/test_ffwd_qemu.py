@@ -17,6 +17,9 @@ from test_ffwd_devices import model_like_profile
 pytestmark = needs_arm_gcc_and_qemu
 
 
+SETTLE_S = 3.0  # a short settle: the runs are compared tick for tick, a longer one adds nothing
+
+
 @pytest.fixture(scope="module", autouse=True)
 def image():
     done = subprocess.run(["make", "-s", "PORT=stm32f4"], cwd=via_qemu.ROOT,
@@ -34,10 +37,10 @@ def test_the_emulated_stm32f405_plays_the_profile_as_the_host_loop(law):
     reading the wrong GE bits (frames lost)."""
     gains = closed_loop.DEFAULT_GAINS[law]
     profile = model_like_profile(law)
-    wire = via_qemu.run(law, gains, "high", seed=1, ffwd=profile)
-    local = closed_loop.run(law, gains, "high", seed=1, ffwd=profile)
+    wire = via_qemu.run(law, gains, "high", seed=1, settle_s=SETTLE_S, ffwd=profile)
+    local = closed_loop.run(law, gains, "high", seed=1, settle_s=SETTLE_S, ffwd=profile)
     assert wire["telemetry_dropped"] == 0 and len(wire["u"]) == 6000
     for key in via_sitl.COMPARED:
         assert np.array_equal(wire[key], local[key]), key
-    plain = closed_loop.run(law, gains, "high", seed=1)
+    plain = closed_loop.run(law, gains, "high", seed=1, settle_s=SETTLE_S)
     assert not np.array_equal(local["u"], plain["u"])

@@ -23,6 +23,7 @@ from smactl.wire import codec as p
 from system_packages import needs_arm_gcc_and_qemu
 
 ROOT = via_qemu.ROOT
+SETTLE_S = 3.0  # a short settle: the runs are compared tick for tick, a longer one adds nothing
 pytestmark = needs_arm_gcc_and_qemu
 
 
@@ -55,8 +56,8 @@ class ConstantPlant:
 def test_paper_run_on_the_emulated_stm32f405_is_identical_to_in_process(law):
     """The paper's high-speed run: theta_d, measured angle, u and true angle, every tick."""
     gains = closed_loop.DEFAULT_GAINS[law]
-    wire = via_qemu.run(law, gains, "high", seed=1)
-    local = closed_loop.run(law, gains, "high", seed=1)
+    wire = via_qemu.run(law, gains, "high", seed=1, settle_s=SETTLE_S)
+    local = closed_loop.run(law, gains, "high", seed=1, settle_s=SETTLE_S)
     assert wire["telemetry_dropped"] == 0 and len(wire["u"]) == 6000
     for key in via_sitl.COMPARED:
         assert np.array_equal(wire[key], local[key]), key
