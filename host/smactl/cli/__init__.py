@@ -363,6 +363,7 @@ def _device_commands(sub) -> None:
                            "i2t_continuous, whichever is lower)")
     char.set_defaults(func=_call("study.characterize", "device_main"))
     _autotune_command(sub)
+    _feedforward_commands(sub, add)
     tune = add("tune", "tune", "the paper's tuning rules: on the device with -d (trajectory "
                                "runs), else on the simulated rig in-process; --apply writes")
     tune.add_argument("which", choices=("pid", "mbar", "tdesmc"))
@@ -402,6 +403,37 @@ def _tune(args: argparse.Namespace) -> int:
     from smactl.cli import commands
 
     return commands.dispatch("tune", args)
+
+
+def _feedforward_commands(sub, add) -> None:
+    """`feedforward` (in-process, smactl.study.ffwd) and `learn` (on a device); docs/feedforward.md."""
+    ff = sub.add_parser("feedforward", help="a feed-forward current profile for a trajectory "
+                                            "from the plant model (ILC in-process, no device)")
+    ff.add_argument("trajectory", choices=("low", "mid", "high"))
+    ff.add_argument("--out", required=True, help="profile to write (FILE.csv, t,current)")
+    ff.add_argument("--plant", help="plant file (e.g. from `smactl fit` or autotune's "
+                                    "plant.toml; default: sim/params.toml)")
+    ff.add_argument("--law", choices=("tdesmc", "pid", "lsmc"), default="tdesmc",
+                    help="the feedback law the profile is for (default: %(default)s)")
+    ff.add_argument("--mbar", type=lambda t: _number(t, 0, 0.00195, "A/(deg/s^2)", True),
+                    help="the TDE laws' m-bar the device will run (default: half the "
+                         "firmware's, the feed-forward law of docs/feedforward.md)")
+    ff.add_argument("--runs", type=_whole(1, 200), default=40,
+                    help="model runs at most (default: %(default)s)")
+    ff.add_argument("--seed", type=_seed, default=101, help="first noise seed of the model")
+    ff.set_defaults(func=_call("study.ffwd", "feedforward_main"))
+    learn = add("learn", "learn", "learn a feed-forward profile on the device from repeated "
+                                  "runs of a trajectory (ILC), the feedback law running")
+    learn.add_argument("trajectory", choices=("low", "mid", "high"))
+    learn.add_argument("--runs", type=_whole(1, 100), required=True, help="runs at most")
+    learn.add_argument("--out", required=True, help="the best run's profile (FILE.csv)")
+    learn.add_argument("--start", help="profile to start from (FILE.csv, e.g. from "
+                                       "`smactl feedforward`; default: none)")
+    learn.add_argument("--settle", type=_settle, default=15.0,
+                       help="hold the start before each run [s] (default: %(default)s)")
+    learn.add_argument("--all-runs", action="store_true",
+                       help="do not stop when the RMS stops improving")
+    learn.set_defaults(log=None)  # the runs are recorded by the learner, not logged
 
 
 def _share(text: str) -> float:

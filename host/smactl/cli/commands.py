@@ -432,3 +432,32 @@ def tune(args: argparse.Namespace) -> int:
             for name in values:
                 print(f"{name} = {session.format_value(dev.params.get(name))} on {args.device}")
     return 0
+
+
+def learn(args: argparse.Namespace) -> int:
+    """`learn TRAJ --runs N`: ILC on the device (smactl.study.ffwd.learn_on_device), the
+    best run's profile written to --out. Everything is checked before the device opens."""
+    from smactl.study import ffwd
+    from smactl.wire.ffwd import Profile
+
+    ffwd.check_out(args.out)
+    start = Profile.load(args.start) if args.start else None
+    with _running_session(args) as running:
+        dev = running.dev
+        _warn_no_watchdog(dev)
+        design, law = ffwd.device_design(dev)
+        print(f"learning {args.trajectory} on {args.device} ({law}): {design.describe()}",
+              file=sys.stderr)
+        learner = ffwd.learn_on_device(
+            dev, args.trajectory, args.runs, design, args.settle, start,
+            cancelled=lambda: bool(session.signals_received), patience=None if args.all_runs else ffwd.PATIENCE,
+            progress=lambda j, run: print(f"run {j + 1:2d}: RMS {run.rms:.4f} deg (measured "
+                                          f"angle), max |u| {run.max_u:.3f} A", flush=True))
+    if session.signals_received:
+        return 0  # stopped between runs: nothing written; run_deferred exits 128 + N
+    ffwd.write_profile(learner.best(), args.out)
+    h = learner.history
+    why = "stopped improving" if learner.done else f"{len(h)} runs"
+    print(f"best: run {learner.best_run + 1} of {len(h)} ({why}), RMS {learner.best_rms:.4f} "
+          f"deg (run 1: {h[0]:.4f}); wrote {args.out}")
+    return 0

@@ -1,0 +1,448 @@
+"""Feed-forward current profiles for on-board trajectories, learned by iterative learning control.
+
+Copyright (C) 2026 smactl authors
+SPDX-License-Identifier: MIT
+
+One engine (Learner) for both paths: on the plant model in-process through
+closed_loop.run(ffwd=) (model_profile, `smactl feedforward`), and on a device through
+Device.run(ffwd=) (learn_on_device, `smactl -d DEV learn`). Each run j plays profile f_j
+beside the feedback law, which always runs; from its error e_j = theta_d - theta the next
+profile is the Arimoto-type P-type update with a zero-phase Q-filter (Bristow, Tharayil &
+Alleyne, IEEE Control Systems 26(3), 2006):
+
+    f_{j+1}(t) = clip(Q[f_j(t) + L e_j(t + lead)], -clip_a, clip_a)
+
+Q is a Butterworth low-pass run forwards and backwards (scipy.signal.filtfilt: no phase),
+L [A/deg] a share of the law's proportional gain near e = 0 (the profile's current meets
+the law's feedback: the error's response to it is about 1/K_P of it), lead a few ticks of
+the loop's delay. The law's output limit clamps the sum to [0, i_max]; the clip keeps the
+profile itself within i_max less a margin. docs/feedforward.md says why and how well.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.signal import butter, filtfilt
+
+from smactl.sim import closed_loop
+from smactl.sim.plant import RigParams
+from smactl.wire.ffwd import CAPACITY, KNOT_MAX_A, Profile
+from smactl.wire.fixedpoint import CTRL_RATE_HZ
+
+KNOT_TICKS = 16
+Q_ORDER = 2
+CLIP_MARGIN_A = 0.1
+# The learning gain as a share of the law's proportional gain, the lead and the
+# Q-filter's cutoff: the defaults, and the candidates choose_design tries on the model.
+GAIN_SHARE, LEAD_S, CUTOFF_HZ = 0.25, 0.02, 1.0
+GAIN_SHARES = (0.05, 0.1, 0.2)
+LEADS_S = (0.0, 0.02, 0.05)
+CUTOFFS_HZ = (0.5, 1.0, 2.0)
+DESIGN_RUNS = 6        # runs of each candidate design on the model
+# Stopping rule: a run improves when its RMS is below (1 - MIN_IMPROVEMENT) times the
+# best so far; learning stops after PATIENCE runs in a row that do not.
+PATIENCE, MIN_IMPROVEMENT = 3, 0.02
+MODEL_RUNS = 40        # the model's budget (seconds in-process) and its patience: a
+MODEL_PATIENCE = 8     # model run costs nothing, so its noise may be waited out
+MODEL_SEED = 101       # model runs use seeds from here: seed 1 stays the evaluation's
+# The feed-forward law of the tables (docs/feedforward.md): the default TDE-HTSMC with
+# m-bar halved. With the profile carrying the current, the halved feedback hunts less
+# in stick-slip; it also starts worse alone (hence its own row).
+FFWD_TDESMC = {**closed_loop.DEFAULT_TDESMC,
+               "mbar": closed_loop.DEFAULT_TDESMC["mbar"] / 2}
+
+
+def proportional_gain(law: str, gains: Mapping[str, float] | None = None) -> float:
+    """The law's proportional gain near e = 0 [A/deg] (docs/control.md): the PID's kp; for
+    the TDE laws (lambda1 k + lambda2) m-bar / (n L), k = 1 for the linear SMC."""
+    g = {**closed_loop.DEFAULT_GAINS[law], **(gains or {})}
+    if law == "pid":
+        return float(g["kp"])
+    k = float(g["k"]) if law == "tdesmc" else 1.0
+    return (float(g["lambda1"]) * k + float(g["lambda2"])) * float(g["mbar"]) \
+        * CTRL_RATE_HZ / float(g["delay"])
+
+
+@dataclass(frozen=True)
+class Design:
+    """The update's parameters: L [A/deg], lead [ticks], Q's cutoff [Hz], the clip [A]."""
+
+    gain: float
+    lead_ticks: int
+    cutoff_hz: float
+    clip_a: float = KNOT_MAX_A - CLIP_MARGIN_A
+    knot_ticks: int = KNOT_TICKS
+
+    def __post_init__(self):
+        if not (math.isfinite(self.gain) and self.gain > 0):
+            raise ValueError(f"learning gain {self.gain!r} must be a positive number")
+        if not 0 <= self.lead_ticks <= CTRL_RATE_HZ:
+            raise ValueError(f"lead {self.lead_ticks!r} ticks outside [0, {CTRL_RATE_HZ}]")
+        if not 0 < self.cutoff_hz < CTRL_RATE_HZ / 2:
+            raise ValueError(f"Q cutoff {self.cutoff_hz!r} Hz outside (0, {CTRL_RATE_HZ / 2:g})")
+        if not 0 < self.clip_a <= KNOT_MAX_A:
+            raise ValueError(f"clip {self.clip_a!r} A outside (0, {KNOT_MAX_A:g}]")
+
+    def describe(self) -> str:
+        return (f"L {self.gain:.3g} A/deg, lead {self.lead_ticks} ticks, Q {self.cutoff_hz:g} Hz "
+                f"(Butterworth order {Q_ORDER}, zero-phase), clip +-{self.clip_a:g} A")
+
+
+def default_design(law: str, gains: Mapping[str, float] | None, i_max: float,
+                   gain_share: float = GAIN_SHARE, lead_s: float = LEAD_S,
+                   cutoff_hz: float = CUTOFF_HZ) -> Design:
+    """A design from the law alone: L a share of its proportional gain."""
+    return Design(gain_share * proportional_gain(law, gains), round(lead_s * CTRL_RATE_HZ),
+                  cutoff_hz, max(min(i_max, KNOT_MAX_A) - CLIP_MARGIN_A, CLIP_MARGIN_A))
+
+
+def q_filter(x: np.ndarray, cutoff_hz: float) -> np.ndarray:
+    """The zero-phase Q-filter: Butterworth of Q_ORDER forwards and backwards."""
+    b, a = butter(Q_ORDER, cutoff_hz / (CTRL_RATE_HZ / 2))
+    return filtfilt(b, a, x, padtype="odd", padlen=min(x.size - 1, 3 * max(a.size, b.size)))
+
+
+def update(profile: np.ndarray, error: np.ndarray, design: Design) -> np.ndarray:
+    """The next per-tick profile [A] from this one and its run's error [deg]."""
+    lead = min(design.lead_ticks, error.size - 1)
+    ahead = np.concatenate([error[lead:], np.full(lead, error[-1])])
+    return np.clip(q_filter(profile + design.gain * ahead, design.cutoff_hz),
+                   -design.clip_a, design.clip_a)
+
+
+def profile_of(amps_per_tick: np.ndarray, knot_ticks: int = KNOT_TICKS) -> Profile:
+    """The played form of a per-tick profile: its knots, one per knot_ticks ticks."""
+    return Profile.from_ticks(np.clip(amps_per_tick, -KNOT_MAX_A, KNOT_MAX_A), knot_ticks)
+
+
+def check_ticks(ticks: int, knot_ticks: int = KNOT_TICKS) -> None:
+    """A trajectory a profile can cover: at most CAPACITY knots."""
+    if ticks > CAPACITY * knot_ticks:
+        raise ValueError(f"the trajectory has {ticks} ticks; a profile covers at most "
+                         f"{CAPACITY * knot_ticks} ({CAPACITY} knots of {knot_ticks} ms)")
+
+
+@dataclass
+class Learner:
+    """The ILC of one trajectory: profile() to play, record(error) after the run.
+
+    history holds each run's RMS [deg] (the caller's figure, by default of the error it
+    records); best is the profile with the lowest; done once PATIENCE runs in a row
+    have not improved on it by MIN_IMPROVEMENT."""
+
+    design: Design
+    ticks: int
+    start: np.ndarray | None = None
+    patience: int = PATIENCE
+    history: list[float] = field(default_factory=list)
+    max_u: list[float] = field(default_factory=list)
+
+    def __post_init__(self):
+        check_ticks(self.ticks, self.design.knot_ticks)
+        if self.start is None:
+            self._f = np.zeros(self.ticks)
+        else:
+            start = np.asarray(self.start, dtype=float)
+            self._f = np.resize(start, self.ticks) if start.size else np.zeros(self.ticks)
+            if start.size < self.ticks:
+                self._f[start.size:] = start[-1]  # the last knot held, as played
+        self.best_rms, self.best_run, self._best = math.inf, -1, self._f.copy()
+        self._stale = 0
+
+    def profile(self) -> Profile:
+        """The profile the next run plays."""
+        return profile_of(self._f, self.design.knot_ticks)
+
+    def played(self) -> np.ndarray:
+        """The next run's profile per tick [A], as the firmware plays it."""
+        return self.profile().at_ticks(self.ticks)
+
+    def record(self, error: np.ndarray, rms: float | None = None,
+               max_u: float | None = None) -> float:
+        """The run of profile() ended with error [deg] per tick (theta_d - theta); its
+        figure rms (default: of error). Prepares the next profile; returns the figure."""
+        error = np.asarray(error, dtype=float)
+        if error.shape != (self.ticks,) or not np.all(np.isfinite(error)):
+            raise ValueError(f"a run's error is {self.ticks} finite values")
+        figure = float(np.sqrt(np.mean(error ** 2))) if rms is None else float(rms)
+        self.history.append(figure)
+        self.max_u.append(math.nan if max_u is None else float(max_u))
+        played = self.played()
+        if figure < (1.0 - MIN_IMPROVEMENT) * self.best_rms or not self.history[:-1]:
+            self.best_rms, self.best_run, self._best = figure, len(self.history) - 1, played
+            self._stale = 0
+        else:
+            self._stale += 1
+        self._f = update(played, error, self.design)
+        return figure
+
+    @property
+    def done(self) -> bool:
+        return self._stale >= self.patience
+
+    def best(self) -> Profile:
+        """The profile of the best run so far (a zero profile before any run)."""
+        return profile_of(self._best, self.design.knot_ticks)
+
+
+# --- on the plant model -------------------------------------------------------------
+
+@dataclass(frozen=True)
+class ModelRig:
+    """A plant model and the law the profile is for, run by closed_loop.run."""
+
+    trajectory: str | Sequence[tuple[float, float, float]]
+    params: RigParams
+    law: str = "tdesmc"
+    gains: Mapping[str, float] | None = None
+
+    def run(self, ffwd: Profile | None, seed: int, load: bool = False) -> dict:
+        return closed_loop.run(self.law, self.gains, self.trajectory, seed=seed,
+                               params=self.params, ffwd=ffwd,
+                               load_change_tick=0 if load else None)
+
+    def ticks(self) -> int:
+        return int(closed_loop.loop_config(self.law, self.gains, self.trajectory,
+                                           self.params).ticks)
+
+    def i_max(self) -> float:
+        return float({**closed_loop.DEFAULT_GAINS[self.law], **(self.gains or {})}
+                     .get("i_max", self.params.rig["vi_max"]))
+
+
+def learn_on_model(rig: ModelRig, design: Design, runs: int, seed: int = MODEL_SEED,
+                   load_after_run: int | None = None, start: np.ndarray | None = None,
+                   patience: int | None = MODEL_PATIENCE,
+                   progress: Callable[[int, dict], None] | None = None) -> tuple[Learner, list]:
+    """ILC on the model: run j (from 0) on noise seed seed + j, with the added load from
+    run load_after_run on; learns from the measured angle's error, as a device would,
+    and counts the true angle's RMS; patience None runs them all. Returns the learner
+    and each run's (rms, max)."""
+    learner = Learner(design, rig.ticks(), start, patience=patience or runs + 1)
+    stats = []
+    for j in range(runs):
+        load = load_after_run is not None and j >= load_after_run
+        r = rig.run(learner.profile(), seed + j, load)
+        learner.record(r["theta_ref"] - r["theta_meas"], r["rms"], float(np.max(r["u"])))
+        stats.append((r["rms"], r["max"]))
+        if progress:
+            progress(j, r)
+        if learner.done:
+            break
+    return learner, stats
+
+
+def choose_design(rig: ModelRig, runs: int = DESIGN_RUNS, seed: int = MODEL_SEED,
+                  shares: Sequence[float] = GAIN_SHARES, leads_s: Sequence[float] = LEADS_S,
+                  cutoffs_hz: Sequence[float] = CUTOFFS_HZ) -> tuple[Design, list[dict]]:
+    """The design with the lowest mean RMS over the last two of `runs` model runs, of
+    every share x lead x cutoff; and each candidate's score."""
+    scores = []
+    for share in shares:
+        for lead in leads_s:
+            for cutoff in cutoffs_hz:
+                design = default_design(rig.law, rig.gains, rig.i_max(), share, lead, cutoff)
+                learner, _ = learn_on_model(rig, design, runs, seed, patience=None)
+                scores.append({"gain_share": share, "lead_s": lead, "cutoff_hz": cutoff,
+                               "design": design,
+                               "score": float(np.mean(learner.history[-2:]))})
+    best = min(scores, key=lambda s: s["score"])
+    return best["design"], scores
+
+
+def model_profile(rig: ModelRig, runs: int = MODEL_RUNS, design: Design | None = None,
+                  seed: int = MODEL_SEED) -> tuple[Profile, dict]:
+    """The feed-forward profile for rig's trajectory and law from the model alone: ILC on
+    the model (choose_design's design unless one is given) for at most runs runs, the
+    best run's profile. The report has the design and the RMS per run."""
+    if design is None:
+        design, _ = choose_design(rig, seed=seed)
+    learner, stats = learn_on_model(rig, design, runs, seed + 1000)
+    return learner.best(), {"design": design, "rms_per_run": learner.history,
+                            "max_per_run": [m for _, m in stats], "best_run": learner.best_run,
+                            "runs": len(learner.history)}
+
+
+# --- on a device ----------------------------------------------------------------------
+
+DEVICE_SIGNALS = ("theta_d", "theta_raw", "u")
+
+
+class _RunRecorder:
+    """theta_d, theta_raw and u per device tick while subscribed (the reader thread)."""
+
+    def __init__(self):
+        self.rows: dict[int, tuple[float, float, float]] = {}
+
+    def __call__(self, t) -> None:
+        v = t.values
+        self.rows[t.tick] = (v["theta_d"], v["theta_raw"], v["u"])
+
+    def run(self, begin: int, ticks: int) -> np.ndarray:
+        """The run's rows (ticks x 3), a lost record filled from its neighbour; ValueError
+        if more than 1 % were lost."""
+        rows = [self.rows.get((begin + k) & 0xFFFFFFFF) for k in range(ticks)]
+        lost = sum(r is None for r in rows)
+        if lost > ticks // 100:
+            raise ValueError(f"{lost} of {ticks} telemetry records lost")
+        last = next(r for r in rows if r is not None)
+        out = np.empty((ticks, 3))
+        for k, r in enumerate(rows):
+            last = r if r is not None else last
+            out[k] = last
+        return out
+
+
+@dataclass(frozen=True)
+class DeviceRun:
+    """One learning run on a device: its figures, where it played and what it recorded
+    (per tick: theta_d, the measured angle, u)."""
+
+    rms: float
+    max_u: float
+    start_tick: int
+    ticks: int
+    data: np.ndarray
+
+
+def learn_on_device(dev, trajectory: str, runs: int, design: Design, settle_s: float,
+                    start: Profile | None = None, cancelled: Callable[[], bool] = lambda: False,
+                    progress: Callable[[int, DeviceRun], None] | None = None,
+                    patience: int | None = PATIENCE, learner: Learner | None = None) -> Learner:
+    """ILC on the device: up to runs runs of the preset trajectory, each played by
+    dev.run(ffwd=) with the device's own law and limits (the feedback always runs; the
+    output limit and i2t act on the sum). A fault raises api.DeviceFaultError (the device
+    stopped by it); cancelled() ends it between runs. Learns from the measured angle.
+    A learner from an earlier call continues (e.g. on the same wire with a load added)."""
+    recorder = _RunRecorder()
+    dev.subscribe(recorder)
+    dev.start_telemetry(DEVICE_SIGNALS, 1)
+    try:
+        for _run in range(runs):
+            if cancelled():
+                break
+            profile = learner.profile() if learner is not None else start
+            recorder.rows = {}
+            result = dev.run(trajectory, settle_s=settle_s, ffwd=profile)
+            if learner is None:
+                learner = Learner(design, result.ticks,
+                                  None if start is None else start.at_ticks(result.ticks),
+                                  patience=patience or runs + 1)
+            data = recorder.run(result.start_tick, result.ticks)
+            learner.record(data[:, 0] - data[:, 1], max_u=float(np.max(data[:, 2])))
+            if progress:
+                progress(len(learner.history) - 1,
+                         DeviceRun(learner.history[-1], learner.max_u[-1], result.start_tick,
+                                   result.ticks, data))
+            if learner.done:
+                break
+    finally:
+        dev.unsubscribe(recorder)
+    if learner is None:
+        raise ValueError("no run finished")
+    return learner
+
+
+def report_line(j: int, rms: float, max_u: float, file=sys.stdout) -> None:
+    print(f"run {j + 1:2d}: RMS {rms:.4f} deg, max |u| {max_u:.3f} A", file=file, flush=True)
+
+
+# --- the command line ----------------------------------------------------------------
+
+def check_out(path: str) -> None:
+    """--out can be written: not a directory, its directory exists and is writable
+    (BadInputError, exit 12, before anything runs)."""
+    from smactl.wire.errors import BadInputError
+
+    if os.path.isdir(path):
+        raise BadInputError(f"--out {path}: is a directory")
+    where = os.path.dirname(path) or "."
+    if not os.path.isdir(where) or not os.access(where, os.W_OK):
+        raise BadInputError(f"--out {path}: cannot create a file in {where}")
+
+
+def write_profile(profile: Profile, path: str) -> None:
+    """profile as path, written beside it and renamed over it once complete."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.",
+                               dir=os.path.dirname(path) or ".")
+    os.close(fd)
+    try:
+        profile.save(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def load_plant(path: str | None) -> RigParams:
+    """The plant model: a plant file checked as `sim --plant` checks it (BadInputError,
+    exit 12), or the shipped sim/params.toml."""
+    if path is None:
+        return RigParams.from_file()
+    from smactl.sim import plantfile
+    from smactl.wire.errors import BadInputError
+
+    try:
+        return plantfile.load(path)
+    except plantfile.PlantFileError as exc:
+        raise BadInputError(str(exc)) from None
+
+
+def law_for(law: str, mbar: float | None) -> dict:
+    """The gains a profile is computed for: the firmware's defaults of law, the
+    TDE-HTSMC's with FFWD_TDESMC's m-bar, or mbar where given (the TDE laws)."""
+    base = dict(FFWD_TDESMC if law == "tdesmc" else closed_loop.DEFAULT_GAINS[law])
+    if mbar is not None:
+        if law == "pid":
+            from smactl.wire.errors import UsageError
+
+            raise UsageError("--mbar is a TDE law's gain (tdesmc, lsmc), not the PID's")
+        base["mbar"] = mbar
+    return base
+
+
+def feedforward_main(args) -> int:
+    """`smactl feedforward TRAJ`: model_profile on the plant model, written to --out."""
+    check_out(args.out)
+    params = load_plant(args.plant)
+    gains = law_for(args.law, args.mbar)
+    rig = ModelRig(args.trajectory, params, args.law, gains)
+    design = default_design(args.law, gains, rig.i_max())
+    print(f"ILC on the model ({args.plant or 'sim/params.toml'}), {args.trajectory}, law "
+          f"{args.law}: {design.describe()}", file=sys.stderr)
+    learner, _stats = learn_on_model(
+        rig, design, args.runs, args.seed,
+        progress=lambda j, r: report_line(j, r["rms"], float(np.max(r["u"])), sys.stderr))
+    profile = learner.best()
+    write_profile(profile, args.out)
+    law = f"{args.law}" + (f" with mbar = {gains['mbar']:.6g}" if "mbar" in gains else "")
+    print(f"best: run {learner.best_run + 1} of {len(learner.history)}, RMS "
+          f"{learner.best_rms:.4f} deg on the model (no profile: {learner.history[0]:.4f}); "
+          f"wrote {args.out} ({len(profile.knots)} knots of {profile.knot_ticks} ms) for "
+          f"{law}")
+    return 0
+
+
+def device_design(dev) -> tuple[Design, str]:
+    """The default design for the law the device runs (its own gains and i_max), and a
+    line naming that law."""
+    law = str(dev.params.get("law"))
+    if law == "pid":
+        gains = {"kp": dev.params.get("pid_kp")}
+        what = f"pid, kp {gains['kp']:.4g} A/deg"
+    else:
+        gains = {name: dev.params.get(name) for name in ("lambda1", "lambda2", "k", "mbar")}
+        gains["delay"] = dev.params.get("est_delay")
+        what = f"{law}, mbar {gains['mbar']:.6g}"
+    if law not in closed_loop.LAWS:
+        from smactl.wire.errors import UsageError
+
+        raise UsageError(f"learn needs a feedback law (tdesmc, pid, lsmc); the device runs {law}")
+    return default_design(law, gains, float(dev.params.get("i_max"))), what
