@@ -418,8 +418,8 @@ def _feedforward_commands(sub, add) -> None:
     ff.add_argument("--mbar", type=lambda t: _number(t, 0, 0.00195, "A/(deg/s^2)", True),
                     help="the TDE laws' m-bar the device will run (default: half the "
                          "firmware's, the feed-forward law of docs/feedforward.md)")
-    ff.add_argument("--runs", type=_whole(1, 200), default=40,
-                    help="model runs at most (default: %(default)s)")
+    ff.add_argument("--runs", type=_whole(1, 200), default=30,
+                    help="updates at most, each from 3 model runs (default: %(default)s)")
     ff.add_argument("--seed", type=_seed, default=101, help="first noise seed of the model")
     ff.set_defaults(func=_call("study.ffwd", "feedforward_main"))
     learn = add("learn", "learn", "learn a feed-forward profile on the device from repeated "

@@ -49,8 +49,10 @@ DESIGN_RUNS = 6        # runs of each candidate design on the model
 # Stopping rule: a run improves when its RMS is below (1 - MIN_IMPROVEMENT) times the
 # best so far; learning stops after PATIENCE runs in a row that do not.
 PATIENCE, MIN_IMPROVEMENT = 3, 0.02
-MODEL_RUNS = 40        # the model's budget (seconds in-process) and its patience: a
-MODEL_PATIENCE = 8     # model run costs nothing, so its noise may be waited out
+# The model's budget (seconds in-process): MODEL_RUNS updates, each from the mean error of
+# MODEL_REPEATS runs on other noise seeds (a profile that is good on average, not on one
+# seed's stick-slip), and its patience: a model run costs nothing, so noise may be waited out.
+MODEL_RUNS, MODEL_REPEATS, MODEL_PATIENCE = 30, 3, 8
 MODEL_SEED = 101       # model runs use seeds from here: seed 1 stays the evaluation's
 # The feed-forward law of the tables (docs/feedforward.md): the default TDE-HTSMC with
 # m-bar halved. With the profile carrying the current, the halved feedback hunts less
@@ -214,26 +216,30 @@ class ModelRig:
 
     def i_max(self) -> float:
         return float({**closed_loop.DEFAULT_GAINS[self.law], **(self.gains or {})}
-                     .get("i_max", self.params.rig["vi_max"]))
+                     .get("u_max", self.params.rig["vi_max"]))
 
 
 def learn_on_model(rig: ModelRig, design: Design, runs: int, seed: int = MODEL_SEED,
                    load_after_run: int | None = None, start: np.ndarray | None = None,
-                   patience: int | None = MODEL_PATIENCE,
+                   patience: int | None = MODEL_PATIENCE, repeats: int = 1,
                    progress: Callable[[int, dict], None] | None = None) -> tuple[Learner, list]:
-    """ILC on the model: run j (from 0) on noise seed seed + j, with the added load from
-    run load_after_run on; learns from the measured angle's error, as a device would,
-    and counts the true angle's RMS; patience None runs them all. Returns the learner
-    and each run's (rms, max)."""
+    """ILC on the model: update j (from 0) from the mean error of `repeats` runs on noise
+    seeds seed + repeats j.., with the added load from update load_after_run on; learns
+    from the measured angle's error, as a device would, and counts the true angle's mean
+    RMS; patience None runs them all. Returns the learner and each update's mean (rms,
+    max); progress(j, run) sees each update's first run."""
     learner = Learner(design, rig.ticks(), start, patience=patience or runs + 1)
     stats = []
     for j in range(runs):
         load = load_after_run is not None and j >= load_after_run
-        r = rig.run(learner.profile(), seed + j, load)
-        learner.record(r["theta_ref"] - r["theta_meas"], r["rms"], float(np.max(r["u"])))
-        stats.append((r["rms"], r["max"]))
+        profile = learner.profile()
+        results = [rig.run(profile, seed + repeats * j + i, load) for i in range(repeats)]
+        error = np.mean([r["theta_ref"] - r["theta_meas"] for r in results], axis=0)
+        rms = float(np.mean([r["rms"] for r in results]))
+        learner.record(error, rms, max(float(np.max(r["u"])) for r in results))
+        stats.append((rms, float(np.mean([r["max"] for r in results]))))
         if progress:
-            progress(j, r)
+            progress(j, results[0])
         if learner.done:
             break
     return learner, stats
@@ -258,13 +264,15 @@ def choose_design(rig: ModelRig, runs: int = DESIGN_RUNS, seed: int = MODEL_SEED
 
 
 def model_profile(rig: ModelRig, runs: int = MODEL_RUNS, design: Design | None = None,
-                  seed: int = MODEL_SEED) -> tuple[Profile, dict]:
+                  seed: int = MODEL_SEED,
+                  progress: Callable[[int, dict], None] | None = None) -> tuple[Profile, dict]:
     """The feed-forward profile for rig's trajectory and law from the model alone: ILC on
-    the model (choose_design's design unless one is given) for at most runs runs, the
-    best run's profile. The report has the design and the RMS per run."""
-    if design is None:
-        design, _ = choose_design(rig, seed=seed)
-    learner, stats = learn_on_model(rig, design, runs, seed + 1000)
+    the model (default_design for the law unless a design is given), MODEL_REPEATS runs
+    an update, at most runs updates; the best update's profile. The report has the
+    design and the mean RMS per update."""
+    design = design or default_design(rig.law, rig.gains, rig.i_max())
+    learner, stats = learn_on_model(rig, design, runs, seed, repeats=MODEL_REPEATS,
+                                    progress=progress)
     return learner.best(), {"design": design, "rms_per_run": learner.history,
                             "max_per_run": [m for _, m in stats], "best_run": learner.best_run,
                             "runs": len(learner.history)}
@@ -272,28 +280,29 @@ def model_profile(rig: ModelRig, runs: int = MODEL_RUNS, design: Design | None =
 
 # --- on a device ----------------------------------------------------------------------
 
-DEVICE_SIGNALS = ("theta_d", "theta_raw", "u")
+DEVICE_SIGNALS = ("theta_d", "theta_raw", "u", "ffwd")
 
 
 class _RunRecorder:
-    """theta_d, theta_raw and u per device tick while subscribed (the reader thread)."""
+    """DEVICE_SIGNALS per device tick while subscribed (the reader thread)."""
 
     def __init__(self):
-        self.rows: dict[int, tuple[float, float, float]] = {}
+        self.rows: dict[int, tuple[float, ...]] = {}
 
     def __call__(self, t) -> None:
         v = t.values
-        self.rows[t.tick] = (v["theta_d"], v["theta_raw"], v["u"])
+        if all(name in v for name in DEVICE_SIGNALS):  # not a record of the mask before
+            self.rows[t.tick] = tuple(v[name] for name in DEVICE_SIGNALS)
 
     def run(self, begin: int, ticks: int) -> np.ndarray:
-        """The run's rows (ticks x 3), a lost record filled from its neighbour; ValueError
-        if more than 1 % were lost."""
+        """The run's rows (ticks x DEVICE_SIGNALS), a lost record filled from its
+        neighbour; ValueError if more than 1 % were lost."""
         rows = [self.rows.get((begin + k) & 0xFFFFFFFF) for k in range(ticks)]
         lost = sum(r is None for r in rows)
         if lost > ticks // 100:
             raise ValueError(f"{lost} of {ticks} telemetry records lost")
         last = next(r for r in rows if r is not None)
-        out = np.empty((ticks, 3))
+        out = np.empty((ticks, len(DEVICE_SIGNALS)))
         for k, r in enumerate(rows):
             last = r if r is not None else last
             out[k] = last
@@ -303,7 +312,7 @@ class _RunRecorder:
 @dataclass(frozen=True)
 class DeviceRun:
     """One learning run on a device: its figures, where it played and what it recorded
-    (per tick: theta_d, the measured angle, u)."""
+    (per tick: theta_d, the measured angle, u and the profile's current, DEVICE_SIGNALS)."""
 
     rms: float
     max_u: float
@@ -351,7 +360,8 @@ def learn_on_device(dev, trajectory: str, runs: int, design: Design, settle_s: f
 
 
 def report_line(j: int, rms: float, max_u: float, file=sys.stdout) -> None:
-    print(f"run {j + 1:2d}: RMS {rms:.4f} deg, max |u| {max_u:.3f} A", file=file, flush=True)
+    print(f"update {j + 1:2d}: mean RMS {rms:.4f} deg, max |u| {max_u:.3f} A", file=file,
+          flush=True)
 
 
 # --- the command line ----------------------------------------------------------------
@@ -416,17 +426,18 @@ def feedforward_main(args) -> int:
     rig = ModelRig(args.trajectory, params, args.law, gains)
     design = default_design(args.law, gains, rig.i_max())
     print(f"ILC on the model ({args.plant or 'sim/params.toml'}), {args.trajectory}, law "
-          f"{args.law}: {design.describe()}", file=sys.stderr)
-    learner, _stats = learn_on_model(
-        rig, design, args.runs, args.seed,
-        progress=lambda j, r: report_line(j, r["rms"], float(np.max(r["u"])), sys.stderr))
-    profile = learner.best()
+          f"{args.law}: {design.describe()}; {MODEL_REPEATS} runs an update", file=sys.stderr)
+    updates = []
+    profile, report = model_profile(rig, args.runs, design, args.seed,
+                                    progress=lambda j, r: updates.append(float(np.max(r["u"]))))
+    for j, (rms, max_u) in enumerate(zip(report["rms_per_run"], updates, strict=True)):
+        report_line(j, rms, max_u, sys.stderr)
     write_profile(profile, args.out)
     law = f"{args.law}" + (f" with mbar = {gains['mbar']:.6g}" if "mbar" in gains else "")
-    print(f"best: run {learner.best_run + 1} of {len(learner.history)}, RMS "
-          f"{learner.best_rms:.4f} deg on the model (no profile: {learner.history[0]:.4f}); "
-          f"wrote {args.out} ({len(profile.knots)} knots of {profile.knot_ticks} ms) for "
-          f"{law}")
+    h = report["rms_per_run"]
+    print(f"best: update {report['best_run'] + 1} of {len(h)}, mean RMS {h[report['best_run']]:.4f} "
+          f"deg on the model (no profile: {h[0]:.4f}); wrote {args.out} ({len(profile.knots)} "
+          f"knots of {profile.knot_ticks} ms) for {law}")
     return 0
 
 
