@@ -281,6 +281,11 @@ def model_profile(rig: ModelRig, runs: int = MODEL_RUNS, design: Design | None =
 # --- on a device ----------------------------------------------------------------------
 
 DEVICE_SIGNALS = ("theta_d", "theta_raw", "u", "ffwd")
+RUN_ATTEMPTS = 3  # a run that lost over 1 % of its telemetry (a stalled host) is repeated
+
+
+class LostTelemetryError(ValueError):
+    """A run's telemetry has gaps beyond 1 %: its error cannot be learned from."""
 
 
 class _RunRecorder:
@@ -300,7 +305,7 @@ class _RunRecorder:
         rows = [self.rows.get((begin + k) & 0xFFFFFFFF) for k in range(ticks)]
         lost = sum(r is None for r in rows)
         if lost > ticks // 100:
-            raise ValueError(f"{lost} of {ticks} telemetry records lost")
+            raise LostTelemetryError(f"{lost} of {ticks} telemetry records lost")
         last = next(r for r in rows if r is not None)
         out = np.empty((ticks, len(DEVICE_SIGNALS)))
         for k, r in enumerate(rows):
@@ -338,13 +343,20 @@ def learn_on_device(dev, trajectory: str, runs: int, design: Design, settle_s: f
             if cancelled():
                 break
             profile = learner.profile() if learner is not None else start
-            recorder.rows = {}
-            result = dev.run(trajectory, settle_s=settle_s, ffwd=profile)
+            for attempt in range(RUN_ATTEMPTS):
+                recorder.rows = {}
+                result = dev.run(trajectory, settle_s=settle_s, ffwd=profile)
+                try:
+                    data = recorder.run(result.start_tick, result.ticks)
+                    break
+                except LostTelemetryError as exc:
+                    if attempt == RUN_ATTEMPTS - 1:
+                        raise
+                    print(f"run repeated: {exc}", file=sys.stderr)
             if learner is None:
                 learner = Learner(design, result.ticks,
                                   None if start is None else start.at_ticks(result.ticks),
                                   patience=patience or runs + 1)
-            data = recorder.run(result.start_tick, result.ticks)
             learner.record(data[:, 0] - data[:, 1], max_u=float(np.max(data[:, 2])))
             if progress:
                 progress(len(learner.history) - 1,
