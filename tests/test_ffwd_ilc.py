@@ -14,7 +14,7 @@ import pytest
 from cli_runner import smactl
 from paced_sitl import paced_device
 from smactl import cli
-from smactl.device import session
+from smactl.device import api, session
 from smactl.device.signals import STOP_SIGNALS
 from smactl.sim import closed_loop
 from smactl.sim.plant import RigParams
@@ -205,3 +205,23 @@ def test_the_learn_command_on_the_simulator(tmp_path):
     assert "max |u|" in lines[0] and lines[-1].startswith("best: run ")
     profile = Profile.load(out)
     assert profile.ticks >= 6000 and np.any(profile.knots != 0)
+
+
+@pytest.mark.slow
+def test_an_i2t_fault_stops_learning_with_the_device_stopped():
+    """With an i2t budget the first run exceeds, learning ends by DeviceFaultError in
+    that run (started from a profile, so the switch was on), the device is in FAULT (no
+    current) and the profile switch is off again. Mutation caught: a fault swallowed
+    (learning ends quietly with what it has)."""
+    moves = [(to, seconds) for _start, to, seconds in MOVES]
+    start = Profile.from_amps(np.full(200, 0.2))
+    with paced_device(RigParams.from_file(), link_timeout_ms=0, i2t_continuous=0.8,
+                      i2t_limit=0.5) as dev:
+        d, _law = ffwd.device_design(dev)
+        runs = []
+        with pytest.raises(api.DeviceFaultError, match="i2t"):
+            ffwd.learn_on_device(dev, moves, 3, d, SETTLE_S, start, patience=None,
+                                 progress=lambda j, run: runs.append(run))
+        status = dev.status()
+        assert status["state"] == "fault" and not runs
+        assert dev.params.get("ffwd") == "off"

@@ -42,7 +42,7 @@ CLIP_MARGIN_A = 0.1
 # The learning gain as a share of the law's proportional gain, the lead and the
 # Q-filter's cutoff: the defaults, and the candidates choose_design tries on the model.
 GAIN_SHARE, LEAD_S, CUTOFF_HZ = 0.25, 0.02, 1.0
-GAIN_SHARES = (0.05, 0.1, 0.2)
+GAIN_SHARES = (0.12, 0.25, 0.5)
 LEADS_S = (0.0, 0.02, 0.05)
 CUTOFFS_HZ = (0.5, 1.0, 2.0)
 DESIGN_RUNS = 6        # runs of each candidate design on the model
