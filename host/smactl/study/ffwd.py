@@ -54,9 +54,9 @@ PATIENCE, MIN_IMPROVEMENT = 3, 0.02
 # seed's stick-slip), and its patience: a model run costs nothing, so noise may be waited out.
 MODEL_RUNS, MODEL_REPEATS, MODEL_PATIENCE = 30, 3, 8
 MODEL_SEED = 101       # model runs use seeds from here: seed 1 stays the evaluation's
-# The feed-forward law of the tables (docs/feedforward.md): the default TDE-HTSMC with
-# m-bar halved. With the profile carrying the current, the halved feedback hunts less
-# in stick-slip; it also starts worse alone (hence its own row).
+# The feed-forward law (docs/feedforward.md): the default TDE-HTSMC with m-bar halved.
+# With the profile carrying the current the feedback needs less gain, and the halved
+# one hunts less in stick-slip; without a profile it is worse than the default.
 FFWD_TDESMC = {**closed_loop.DEFAULT_TDESMC,
                "mbar": closed_loop.DEFAULT_TDESMC["mbar"] / 2}
 
