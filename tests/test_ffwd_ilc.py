@@ -106,6 +106,30 @@ def test_the_learner_keeps_the_best_and_stops_when_it_stops_improving():
     assert learner.best() == profiles[3]
 
 
+def test_a_run_much_worse_than_the_best_learns_from_the_best_with_less_gain():
+    """After a run over 1.1 times the best RMS, the next profile is the update of the
+    best run's profile and error at half the gain; the gain is not halved below a
+    quarter, and a run that improves restores it. Mutations caught: the bad run learned
+    from, the gain not halved, no floor, the gain kept low after an improvement."""
+    d = ffwd.Design(gain=0.2, lead_ticks=3, cutoff_hz=5.0)
+    learner = ffwd.Learner(d, 320, patience=10)
+    rng = np.random.default_rng(2)
+    good = rng.normal(0.0, 1.0, 320)
+    learner.record(good, rms=1.0)
+    best = learner.best().at_ticks(320)
+    scale = 1.0
+    for _bad in range(4):
+        learner.record(rng.normal(0.0, 3.0, 320), rms=2.0)
+        scale = max(scale / 2, 0.25)
+        expected = ffwd.update(best, good, ffwd.Design(0.2 * scale, 3, 5.0))
+        assert np.array_equal(learner.played(), ffwd.profile_of(expected).at_ticks(320))
+    better = rng.normal(0.0, 1.0, 320)
+    before = learner.played()
+    learner.record(better, rms=0.5)
+    expected = ffwd.update(before, better, d)
+    assert np.array_equal(learner.played(), ffwd.profile_of(expected).at_ticks(320))
+
+
 def test_a_model_profile_improves_the_shipped_rig(rig):
     """model_profile on the shipped model (its own noise seeds) played on seed 1 beats
     the same law without it. Mutation caught: model_profile returning the first

@@ -26,7 +26,7 @@ import os
 import sys
 import tempfile
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.signal import butter, filtfilt
@@ -49,6 +49,11 @@ DESIGN_RUNS = 6        # runs of each candidate design on the model
 # Stopping rule: a run improves when its RMS is below (1 - MIN_IMPROVEMENT) times the
 # best so far; learning stops after PATIENCE runs in a row that do not.
 PATIENCE, MIN_IMPROVEMENT = 3, 0.02
+# The step-size safeguard: a run more than ROLLBACK times the best RMS learns from the best
+# run instead (its profile and error) with the gain halved, down to GAIN_FLOOR of the
+# design's; a run that improves restores the full gain. With the load added, plain P-ILC
+# winds the profile up where the law cancels it (docs/feedforward.md).
+ROLLBACK, GAIN_FLOOR = 1.1, 0.25
 # The model's budget (seconds in-process): MODEL_RUNS updates, each from the mean error of
 # MODEL_REPEATS runs on other noise seeds (a profile that is good on average, not on one
 # seed's stick-slip), and its patience: a model run costs nothing, so noise may be waited out.
@@ -137,7 +142,8 @@ class Learner:
 
     history holds each run's RMS [deg] (the caller's figure, by default of the error it
     records); best is the profile with the lowest; done once PATIENCE runs in a row
-    have not improved on it by MIN_IMPROVEMENT."""
+    have not improved on it by MIN_IMPROVEMENT. A run worse than ROLLBACK times the best
+    updates from the best run with a smaller gain (the safeguard above)."""
 
     design: Design
     ticks: int
@@ -156,7 +162,8 @@ class Learner:
             if start.size < self.ticks:
                 self._f[start.size:] = start[-1]  # the last knot held, as played
         self.best_rms, self.best_run, self._best = math.inf, -1, self._f.copy()
-        self._stale = 0
+        self._best_error: np.ndarray | None = None
+        self._stale, self._gain_scale = 0, 1.0
 
     def profile(self) -> Profile:
         """The profile the next run plays."""
@@ -177,12 +184,17 @@ class Learner:
         self.history.append(figure)
         self.max_u.append(math.nan if max_u is None else float(max_u))
         played = self.played()
+        base, base_error = played, error
         if figure < (1.0 - MIN_IMPROVEMENT) * self.best_rms or not self.history[:-1]:
             self.best_rms, self.best_run, self._best = figure, len(self.history) - 1, played
-            self._stale = 0
+            self._best_error, self._stale, self._gain_scale = error, 0, 1.0
         else:
             self._stale += 1
-        self._f = update(played, error, self.design)
+            if figure > ROLLBACK * self.best_rms:
+                base, base_error = self._best, self._best_error
+                self._gain_scale = max(0.5 * self._gain_scale, GAIN_FLOOR)
+        design = replace(self.design, gain=self.design.gain * self._gain_scale)
+        self._f = update(base, base_error, design)
         return figure
 
     @property
