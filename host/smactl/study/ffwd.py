@@ -143,12 +143,14 @@ class Learner:
     history holds each run's RMS [deg] (the caller's figure, by default of the error it
     records); best is the profile with the lowest; done once PATIENCE runs in a row
     have not improved on it by MIN_IMPROVEMENT. A run worse than ROLLBACK times the best
-    updates from the best run with a smaller gain (the safeguard above)."""
+    updates from the best run with a smaller gain (the safeguard above; rollback None
+    turns it off)."""
 
     design: Design
     ticks: int
     start: np.ndarray | None = None
     patience: int = PATIENCE
+    rollback: float | None = ROLLBACK
     history: list[float] = field(default_factory=list)
     max_u: list[float] = field(default_factory=list)
 
@@ -190,7 +192,7 @@ class Learner:
             self._best_error, self._stale, self._gain_scale = error, 0, 1.0
         else:
             self._stale += 1
-            if figure > ROLLBACK * self.best_rms:
+            if self.rollback is not None and figure > self.rollback * self.best_rms:
                 base, base_error = self._best, self._best_error
                 self._gain_scale = max(0.5 * self._gain_scale, GAIN_FLOOR)
         design = replace(self.design, gain=self.design.gain * self._gain_scale)
@@ -234,13 +236,15 @@ class ModelRig:
 def learn_on_model(rig: ModelRig, design: Design, runs: int, seed: int = MODEL_SEED,
                    load_after_run: int | None = None, start: np.ndarray | None = None,
                    patience: int | None = MODEL_PATIENCE, repeats: int = 1,
+                   rollback: float | None = ROLLBACK,
                    progress: Callable[[int, dict], None] | None = None) -> tuple[Learner, list]:
     """ILC on the model: update j (from 0) from the mean error of `repeats` runs on noise
     seeds seed + repeats j.., with the added load from update load_after_run on; learns
     from the measured angle's error, as a device would, and counts the true angle's mean
-    RMS; patience None runs them all. Returns the learner and each update's mean (rms,
-    max); progress(j, run) sees each update's first run."""
-    learner = Learner(design, rig.ticks(), start, patience=patience or runs + 1)
+    RMS; patience None runs them all; rollback as for Learner. Returns the learner and
+    each update's mean (rms, max); progress(j, run) sees each update's first run."""
+    learner = Learner(design, rig.ticks(), start, patience=patience or runs + 1,
+                      rollback=rollback)
     stats = []
     for j in range(runs):
         load = load_after_run is not None and j >= load_after_run
@@ -280,11 +284,12 @@ def model_profile(rig: ModelRig, runs: int = MODEL_RUNS, design: Design | None =
                   progress: Callable[[int, dict], None] | None = None) -> tuple[Profile, dict]:
     """The feed-forward profile for rig's trajectory and law from the model alone: ILC on
     the model (default_design for the law unless a design is given), MODEL_REPEATS runs
-    an update, at most runs updates; the best update's profile. The report has the
-    design and the mean RMS per update."""
+    an update, at most runs updates; the best update's profile. No safeguard: the model
+    does not change, and the mean of MODEL_REPEATS runs is steady enough to take every
+    step at the full gain. The report has the design and the mean RMS per update."""
     design = design or default_design(rig.law, rig.gains, rig.i_max())
     learner, stats = learn_on_model(rig, design, runs, seed, repeats=MODEL_REPEATS,
-                                    progress=progress)
+                                    rollback=None, progress=progress)
     return learner.best(), {"design": design, "rms_per_run": learner.history,
                             "max_per_run": [m for _, m in stats], "best_run": learner.best_run,
                             "runs": len(learner.history)}
