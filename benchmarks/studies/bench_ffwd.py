@@ -121,11 +121,43 @@ class _Truth:
 
 
 def _score(truth: np.ndarray, begin: int, theta_d: np.ndarray) -> dict:
-    """RMS and max of theta_d against the truth; device tick k is the truth's k - 1."""
+    """RMS and max of theta_d against the truth; device tick k is the truth's k - 1.
+    Ticks whose telemetry record was lost (a stalled host) are left out and counted."""
     theta = truth[begin - 1:begin - 1 + theta_d.size]
     err = theta_d[:theta.size] - theta
-    return {"rms_deg": round(float(np.sqrt(np.mean(err ** 2))), 4),
-            "max_deg": round(float(np.max(np.abs(err))), 4)}
+    kept = err[np.isfinite(err)]
+    return {"rms_deg": round(float(np.sqrt(np.mean(kept ** 2))), 4),
+            "max_deg": round(float(np.max(np.abs(kept))), 4), "lost": int(err.size - kept.size)}
+
+
+def foreign_default(model: str, out: pathlib.Path) -> dict:
+    """The default law's three trajectories and holds, and the feed-forward law's holds,
+    on a fresh server of the plant (a rerun of foreign_plant's first part)."""
+    limits = DEVICE_LIMITS.get(model, {})
+    commanded = {}
+    with ForeignPlant(model, False, 1, truth=True) as plant:
+        with api.connect(plant.device) as dev:
+            dev.params.write({"link_timeout_ms": 0, **limits})
+            recorder = _Truth(dev)
+            dev.start_telemetry(("theta_d",), 1)
+            dev.hold(api.PRESET_START_DEG, settle_s=WARM_S)
+            for speed in SPEEDS:
+                commanded[f"default/{speed}"] = _played(dev, recorder, speed, None)
+            for name, m in (("default", closed_loop.DEFAULT_TDESMC["mbar"]),
+                            ("ffwd", ffwd.FFWD_TDESMC["mbar"])):
+                dev.params.set("mbar", m)
+                for angle in HOLD_ANGLES:
+                    commanded[f"{name}/hold{angle:g}"] = _hold(dev, recorder, angle)
+        truth = plant.truth().astype(float)
+    row = {"plant": model}
+    for key, (begin, theta_d) in commanded.items():
+        if "hold" in key:
+            theta = truth[begin - 1:begin - 1 + theta_d.size]
+            row[key] = {"pp_deg": round(float(np.ptp(theta)), 4)}
+        else:
+            row[key] = _score(truth, begin, theta_d)
+    (out / model / "default_row.json").write_text(json.dumps(row, indent=2) + "\n")
+    return row
 
 
 def _fitted(model: str, where: pathlib.Path) -> RigParams:
@@ -303,7 +335,8 @@ def print_foreign(rows: list[dict]) -> list[str]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--parts", nargs="+", choices=("design", "shipped", "foreign"),
+    ap.add_argument("--parts", nargs="+", choices=("design", "shipped", "foreign",
+                                                   "foreign-default"),
                     default=["shipped", "foreign"])
     ap.add_argument("--plants", nargs="+", choices=MODELS, default=list(MODELS))
     ap.add_argument("--out", default="out/bench_ffwd", type=pathlib.Path,
@@ -326,6 +359,8 @@ def main() -> int:
         rows = [foreign_plant(m, args.out, args.ilc_runs) for m in args.plants]
         report.add("foreign", rows, show=False)
         print("\n".join(print_foreign(rows)))
+    if "foreign-default" in args.parts:
+        report.add("foreign_default", [foreign_default(m, args.out) for m in args.plants])
     report.add("wall_s", round(time.monotonic() - started, 1))
     report.write()
     return 0
