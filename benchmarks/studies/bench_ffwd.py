@@ -130,6 +130,29 @@ def _score(truth: np.ndarray, begin: int, theta_d: np.ndarray) -> dict:
             "max_deg": round(float(np.max(np.abs(kept))), 4), "lost": int(err.size - kept.size)}
 
 
+def _scored(truth: np.ndarray, commanded: dict) -> dict:
+    """Each commanded run scored against the true angle: holds peak-to-peak, trajectories
+    as _score."""
+    scores = {}
+    for key, (begin, theta_d) in commanded.items():
+        if "hold" in key:
+            theta = truth[begin - 1:begin - 1 + theta_d.size]
+            scores[key] = {"pp_deg": round(float(np.ptp(theta)), 4)}
+        else:
+            scores[key] = _score(truth, begin, theta_d)
+    return scores
+
+
+def _warmed(dev: api.Device, limits: dict) -> _Truth:
+    """The device with limits set, no link watchdog and theta_d telemetry on, warmed at the
+    preset start; returns the recorder of its true angle."""
+    dev.params.write({"link_timeout_ms": 0, **limits})
+    recorder = _Truth(dev)
+    dev.start_telemetry(("theta_d",), 1)
+    dev.hold(api.PRESET_START_DEG, settle_s=WARM_S)
+    return recorder
+
+
 def foreign_default(model: str, out: pathlib.Path) -> dict:
     """The default law's three trajectories and holds, and the feed-forward law's holds,
     on a fresh server of the plant (a rerun of foreign_plant's first part)."""
@@ -137,10 +160,7 @@ def foreign_default(model: str, out: pathlib.Path) -> dict:
     commanded = {}
     with ForeignPlant(model, False, 1, truth=True) as plant:
         with api.connect(plant.device) as dev:
-            dev.params.write({"link_timeout_ms": 0, **limits})
-            recorder = _Truth(dev)
-            dev.start_telemetry(("theta_d",), 1)
-            dev.hold(api.PRESET_START_DEG, settle_s=WARM_S)
+            recorder = _warmed(dev, limits)
             for speed in SPEEDS:
                 commanded[f"default/{speed}"] = _played(dev, recorder, speed, None)
             for name, m in (("default", closed_loop.DEFAULT_TDESMC["mbar"]),
@@ -150,12 +170,7 @@ def foreign_default(model: str, out: pathlib.Path) -> dict:
                     commanded[f"{name}/hold{angle:g}"] = _hold(dev, recorder, angle)
         truth = plant.truth().astype(float)
     row = {"plant": model}
-    for key, (begin, theta_d) in commanded.items():
-        if "hold" in key:
-            theta = truth[begin - 1:begin - 1 + theta_d.size]
-            row[key] = {"pp_deg": round(float(np.ptp(theta)), 4)}
-        else:
-            row[key] = _score(truth, begin, theta_d)
+    row.update(_scored(truth, commanded))
     (out / model / "default_row.json").write_text(json.dumps(row, indent=2) + "\n")
     return row
 
@@ -206,10 +221,7 @@ def foreign_plant(model: str, out: pathlib.Path, ilc_runs: int) -> dict:
     ilc_runs_seen: dict[str, list] = {}
     with ForeignPlant(model, False, 1, truth=True) as plant:
         with api.connect(plant.device) as dev:
-            dev.params.write({"link_timeout_ms": 0, **limits})
-            recorder = _Truth(dev)
-            dev.start_telemetry(("theta_d",), 1)
-            dev.hold(api.PRESET_START_DEG, settle_s=WARM_S)
+            recorder = _warmed(dev, limits)
             for name, m, with_profile in (("default", mbar["default"], False),
                                           ("ffwd", mbar["ffwd"], True),
                                           ("default_with_profile", mbar["default"], True)):
@@ -256,12 +268,7 @@ def foreign_plant(model: str, out: pathlib.Path, ilc_runs: int) -> dict:
                 except (api.DeviceFaultError, ffwd.LostTelemetryError) as exc:
                     row.setdefault("faults", {})["ilc/mid:load"] = str(exc)
         truth_load = plant.truth().astype(float)
-    for key, (begin, theta_d) in commanded.items():
-        if "hold" in key:
-            theta = truth[begin - 1:begin - 1 + theta_d.size]
-            row[key] = {"pp_deg": round(float(np.ptp(theta)), 4)}
-        else:
-            row[key] = _score(truth, begin, theta_d)
+    row.update(_scored(truth, commanded))
     row["ilc"] = {}
     for speed, seen in ilc_runs_seen.items():
         per_run = [_score(truth, r.start_tick, r.data[:, 0]) for r in seen]
