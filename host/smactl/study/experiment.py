@@ -257,7 +257,7 @@ def _report(r: dict) -> str:
          f"{r['plain_paper_form']['input_noise_A'] * 1000:.0f} mA"),
         (f"feed-forward law: the default with m-bar {ffwd.FFWD_TDESMC['mbar']:.3g}, its "
          "profile from ILC on the model; ILC RMS per run (run 1 without a profile):"),
-        *(f"  {k:8}" + " ".join(f"{x:.3f}" for x in v) + f"  (last / first {v[-1] / v[0]:.2f})"
+        *(f"  {k:9}" + " ".join(f"{x:.3f}" for x in v) + f"  (last / first {v[-1] / v[0]:.2f})"
           for k, v in ilc.items()),
     ]
     return "\n".join(lines)
