@@ -4,8 +4,12 @@ Copyright (C) 2026 smactl authors
 SPDX-License-Identifier: MIT
 """
 
+import contextlib
+import os
 import pathlib
+import re
 import time
+import tty
 
 import can
 import cantools
@@ -16,6 +20,7 @@ from smactl.wire import codec as p
 
 DBC = pathlib.Path(__file__).resolve().parents[1] / "firmware/app/generated/smactl.dbc"
 NODE = p.PARAMS["can_node_id"].default
+SLCAN_FRAME = re.compile(rb"t[0-9A-F]{3}[0-8](?:[0-9A-F]{2})*")
 
 
 @pytest.fixture
@@ -102,3 +107,37 @@ def test_state_requests_telemetry_and_estop(bus):
         if hb["state"] == p.STATES.index("fault"):
             break
     assert p.fault_names(hb["fault"]) == ["estop"]
+
+
+def test_a_host_that_stops_reading_gets_whole_frames_only():
+    """A host that reads nothing for a while lets the pty fill; every line it then reads is
+    a whole slcan frame (lost ones are lost whole, as on a bus). Mutation caught:
+    hal_can_send writing straight to the pty (a full pty takes part of a line, and the host
+    reads cut and merged frames)."""
+    with Sitl("--realtime", "--uart", "none", "--can", "pty") as s:
+        fd = os.open(s.can, os.O_RDWR | os.O_NOCTTY)
+        try:
+            tty.setraw(fd)
+            os.write(fd, b"O\r")
+            for name in ("can_telem_ms", "can_heartbeat_ms"):
+                param = p.PARAMS[name]
+                data = p.encode_can("param_write", id=param.id, type=param.type_tag,
+                                    reserved=0, value=1)
+                frame = f"t{p.can_id(NODE, 'param_write'):03X}{len(data)}{data.hex().upper()}"
+                os.write(fd, frame.encode() + b"\r")
+            time.sleep(3.0)  # ~3 frames a tick: far more than a pty holds
+            os.set_blocking(fd, False)
+            got = bytearray()
+            for _ in range(20):  # drain it, then read on: what followed the full pty too
+                with contextlib.suppress(BlockingIOError):
+                    while chunk := os.read(fd, 65536):
+                        got += chunk
+                time.sleep(0.01)
+        finally:
+            os.close(fd)
+    ended = bytes(got).rpartition(b"\r")[0]  # the last line may still be on its way
+    lines = [x for x in ended.split(b"\r") if x not in (b"", b"z")]
+    assert len(lines) > 100  # a full pty's worth: a few hundred lines, of thousands sent
+    bad = [x for x in lines if not SLCAN_FRAME.fullmatch(x)
+           or len(x) != 5 + 2 * int(x[4:5].decode(), 16)]
+    assert not bad, bad[:3]

@@ -3,23 +3,47 @@
 // SPDX-License-Identifier: MIT
 #define _DEFAULT_SOURCE
 #include <stdio.h>     // snprintf
-#include <string.h>    // strlen
+#include <string.h>    // strlen, memcpy, memmove
 #include <unistd.h>    // read, write
 #include "hal/can.h"   // declarations
 #include "linux.h"  // linux_can_*
 
-enum { RX_QUEUE = 64, LINE_MAX = 32 };
+enum { RX_QUEUE = 64, LINE_MAX = 32, TX_SIZE = 4096 };
 static int fd = -1;
 static int bus_open;
 static struct can_frame queue[RX_QUEUE];
 static unsigned q_head, q_count;
 static char line[LINE_MAX];
 static unsigned line_len;
+// Lines wait here until the pty takes them: a full pty takes part of a write, and a frame
+// cut in two would reach the host as wrong frames. A line with no room is dropped whole, as
+// a bus loses a frame.
+static char tx[TX_SIZE];
+static size_t tx_len;
 
 int linux_can_open_pty(void)
 {
     fd = linux_pty_open("CAN slcan pty");
     return fd < 0 ? -1 : 0;
+}
+
+static void flush(void)
+{
+    ssize_t n = tx_len != 0 ? write(fd, tx, tx_len) : 0;
+    if (n <= 0)
+        return;
+    memmove(tx, tx + n, tx_len - (size_t)n);
+    tx_len -= (size_t)n;
+}
+
+static int put_line(const char *s, size_t n)
+{
+    if (TX_SIZE - tx_len < n)
+        return -1;
+    memcpy(tx + tx_len, s, n);
+    tx_len += n;
+    flush();
+    return 0;
 }
 
 static int hex_value(char c)
@@ -82,8 +106,7 @@ static void handle_line(void)
     default: // S (bitrate), s, V, N...: accepted, nothing to configure on a virtual bus
         break;
     }
-    if (write(fd, answer, strlen(answer)) < 0)
-        return;
+    put_line(answer, strlen(answer));
 }
 
 void linux_can_poll(void)
@@ -92,6 +115,7 @@ void linux_can_poll(void)
     ssize_t n;
     if (fd < 0)
         return;
+    flush();
     while ((n = read(fd, buf, sizeof buf)) > 0) {
         for (ssize_t i = 0; i < n; i++) {
             if (buf[i] == '\r') {
@@ -125,5 +149,5 @@ int hal_can_send(const struct can_frame *f)
     for (unsigned i = 0; i < f->dlc && i < 8; i++)
         n += snprintf(out + n, sizeof out - (size_t)n, "%02X", f->data[i]);
     out[n++] = '\r';
-    return write(fd, out, (size_t)n) == n ? 0 : -1;
+    return put_line(out, (size_t)n);
 }
