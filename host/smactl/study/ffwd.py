@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 import os
 import sys
-import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
@@ -409,15 +408,9 @@ def check_out(path: str) -> None:
 
 def write_profile(profile: Profile, path: str) -> None:
     """profile as path, written beside it and renamed over it once complete."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.",
-                               dir=os.path.dirname(path) or ".")
-    os.close(fd)
-    try:
-        profile.save(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    from smactl.device.api import write_file_atomic
+
+    write_file_atomic(path, profile.to_csv())
 
 
 def load_plant(path: str | None) -> RigParams:

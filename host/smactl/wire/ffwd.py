@@ -125,13 +125,17 @@ class Profile:
     def __hash__(self) -> int:
         return hash((self.knot_ticks, self.knots.tobytes()))
 
-    def save(self, path: str | os.PathLike) -> None:
-        """Write the profile as CSV (t,current; exact: a knot is a short binary fraction)."""
+    def to_csv(self) -> str:
+        """The profile as CSV text (t,current; exact: a knot is a short binary fraction)."""
         rows = [",".join(CSV_HEADER)]
         rows += [f"{k * self.knot_ticks / 1000:.3f},{a!r}"
                  for k, a in enumerate(self.amps.tolist())]
+        return "\n".join(rows) + "\n"
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write the profile as CSV (to_csv())."""
         with open(path, "w", newline="") as f:
-            f.write("\n".join(rows) + "\n")
+            f.write(self.to_csv())
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Profile:
