@@ -16,6 +16,7 @@ import argparse
 import contextlib
 import itertools
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -35,6 +36,8 @@ def cpu_load(workers: int, niceness: int = 19, own_session: bool = False):
     if not workers:
         yield
         return
+    if shutil.which("stress") is None:  # nice would run without it and say nothing
+        raise SystemExit("no `stress` on PATH (apt-get install stress), or --stress 0")
     proc = subprocess.Popen(["nice", "-n", str(niceness), "stress", "--cpu", str(workers)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=own_session)
