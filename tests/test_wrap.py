@@ -68,6 +68,9 @@ def test_trajectory_and_commands_across_the_wrap(wrap_uart):
     """A trajectory whose playback spans the tick wrap ends on time, and 300 commands
     cross the host's u8 command sequence (duplicate suppression must not swallow one)."""
     with api.connect(wrap_uart) as dev:
+        # The link watchdog is tested in test_sitl_safety; here a host starved for over its
+        # default 500 ms (the suite beside stress --cpu 2) faulted link_lost mid-run.
+        dev.params.set("link_timeout_ms", 5000)
         for _ in range(300):
             assert dev.params.get("lambda1") == p.PARAMS["lambda1"].held_default
         left = (WRAP - dev.status()["tick"]) % WRAP
