@@ -125,7 +125,7 @@ def test_a_host_that_stops_reading_gets_whole_frames_only():
                                     reserved=0, value=1)
                 frame = f"t{p.can_id(NODE, 'param_write'):03X}{len(data)}{data.hex().upper()}"
                 os.write(fd, frame.encode() + b"\r")
-            time.sleep(3.0)  # ~3 frames a tick: far more than a pty holds
+            time.sleep(1.0)  # ~3 frames a tick: three times what a pty holds
             os.set_blocking(fd, False)
             got = bytearray()
             for _ in range(20):  # drain it, then read on: what followed the full pty too
