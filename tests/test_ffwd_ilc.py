@@ -8,6 +8,7 @@ Short trajectories (a 3 s up and down, 5 s settle), so each model run is millise
 """
 
 import signal
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -26,45 +27,121 @@ SETTLE_S = 5.0
 GAINS = ffwd.FFWD_TDESMC
 
 
-class ShortRig(ffwd.ModelRig):
-    """The model rig on MOVES with a short settle."""
-
-    def run(self, ffwd_profile, seed, load=False):
-        return closed_loop.run(self.law, self.gains, self.trajectory, seed=seed,
-                               params=self.params, ffwd=ffwd_profile, settle_s=SETTLE_S,
-                               load_change_tick=0 if load else None)
-
-
 @pytest.fixture(scope="module")
 def rig():
-    return ShortRig(MOVES, RigParams.from_file(), "tdesmc", GAINS)
+    """The model rig on MOVES with a short settle."""
+    return ffwd.ModelRig(MOVES, RigParams.from_file(), "tdesmc", GAINS, settle_s=SETTLE_S)
 
 
 def design(share=ffwd.GAIN_SHARE, clip=None):
     d = ffwd.default_design("tdesmc", GAINS, 2.0, share)
-    return d if clip is None else ffwd.Design(d.gain, d.lead_ticks, d.cutoff_hz, clip)
+    return d if clip is None else replace(d, clip_a=clip)
 
 
 def test_ilc_converges_on_the_model(rig):
     """Twelve updates on the short move take the true angle's RMS to 0.6 of the first
     run's or below, each update from the mean of two noise seeds. Mutations caught: the update's sign (f - L e), the lead
-    applied the wrong way (e(t - lead)), the error taken as theta - theta_d."""
+    applied the wrong way (e(t - lead)), the error taken as theta - theta_d, no Q-filter
+    (the update passes the noise, which grows run by run)."""
     learner, stats = ffwd.learn_on_model(rig, design(), 12, seed=11, patience=None, repeats=2)
     assert learner.history[-1] <= 0.6 * learner.history[0], learner.history
     assert len(stats) == 12
 
 
 def test_ilc_does_not_diverge_when_the_load_is_added(rig):
-    """The load added from the fifth update on raises the error, but ILC on the changed
-    plant brings it down again and never above the first run's; the profile stays within
-    the clip. Mutations caught: no Q-filter (the update passes the noise, which grows
-    run by run), no clip."""
+    """With the load added from the fifth update on, ILC on the changed plant never
+    rises above the first run's error and ends at 0.7 of it or below; the profile stays
+    within the clip. Mutation caught: no clip."""
     learner, _ = ffwd.learn_on_model(rig, design(clip=0.8), 12, seed=21, patience=None,
                                      load_after_run=4)
     h = learner.history
     assert max(h[4:]) <= h[0], h
-    assert h[-1] <= 0.6 * h[0], h
+    assert h[-1] <= 0.7 * h[0], h
     assert np.max(np.abs(learner.profile().amps)) <= 0.8 + 0.5 / 8192  # a knot rounds
+
+
+def test_a_loaded_model_run_carries_the_load_from_the_settle(rig):
+    """With load the wire carries the added load through the settle, as a loaded device's
+    does: the law already holds it at the trajectory's start (more current, no dip),
+    while a load step at tick 0 drops the angle by tenths of a degree. Mutations caught:
+    the load applied as a step at tick 0, the load ignored."""
+    unloaded, loaded = rig.run(None, 1), rig.run(None, 1, load=True)
+    step = closed_loop.run("tdesmc", GAINS, MOVES, seed=1, settle_s=SETTLE_S,
+                           load_change_tick=0)
+    start = slice(0, 100)
+    assert loaded["u"][0] > unloaded["u"][0] + 0.005  # held at the start with the load
+    assert np.max(np.abs(loaded["error"][start] - unloaded["error"][start])) < 0.02
+    assert np.max(step["error"][start] - unloaded["error"][start]) > 0.2  # a step's dip
+
+
+def test_the_integral_term_sums_the_error_with_its_leak():
+    """A constant error e gives the P-type update L e at every tick and the PI-type one
+    L (e + e tau (1 - exp(-t / tau)) / T_I), tau the leak: the leaky integral divided by
+    T_I. Mutations caught: no leak (a plain sum), T_I multiplied, the tick's 1 ms
+    missing, the integral left out."""
+    error = np.full(40_000, 0.1)
+    t = np.array([10_000, 20_000, 30_000])
+    pi = ffwd.Design(1.0, 0, 200.0, integral_s=2.0)
+    tau = ffwd.INTEGRAL_LEAK_S
+    expect = 0.1 + 0.1 * tau * (1 - np.exp(-t / 1000 / tau)) / 2.0
+    assert np.allclose(ffwd.update(np.zeros(error.size), error, pi)[t], expect, rtol=0.01)
+    p_type = replace(pi, integral_s=0.0)
+    assert np.allclose(ffwd.update(np.zeros(error.size), error, p_type)[t], 0.1, rtol=0.01)
+
+
+def test_the_pi_type_update_learns_the_slow_error_the_p_type_leaves():
+    """On the low trajectory (60 s) the TDE takes a lasting profile back within about two
+    seconds, so the P-type update hardly moves the slow error; the default (PI-type)
+    design takes run 10 to 0.6 of run 1 or below and at most 0.75 of where the P-type
+    ends. Mutation caught: the integral term left out of the update (or of the default)."""
+    low = ffwd.ModelRig("low", RigParams.from_file(), "tdesmc", GAINS)
+    pi = ffwd.default_design("tdesmc", GAINS, low.i_max())
+    histories = [ffwd.learn_on_model(low, d, 10, seed=1, patience=None)[0].history
+                 for d in (pi, replace(pi, integral_s=0.0))]
+    (pi_h, p_h) = histories
+    assert pi.integral_s > 0
+    assert pi_h[-1] <= 0.6 * pi_h[0], pi_h
+    assert pi_h[-1] <= 0.75 * p_h[-1], (pi_h, p_h)
+
+
+class _Params:
+    def __init__(self, values):
+        self.values = values
+
+    def get(self, name):
+        return self.values[name]
+
+
+class _Device:
+    """What device_design reads: dev.params.get."""
+
+    def __init__(self, **values):
+        self.params = _Params(values)
+
+
+def test_the_learning_design_follows_the_device_and_its_plant_model(monkeypatch):
+    """Without a plant: L the default share of the device's own K_P, the clip its i_max
+    less the margin. With one: choose_design on that plant, the trajectory, the device's
+    law gains and i_max. Mutations caught: the plant ignored, the firmware's gains used
+    instead of the device's, the clip from the model's i_max."""
+    dev = _Device(law="tdesmc", lambda1=20.0, lambda2=0.5, k=1.5, mbar=0.0004,
+                  est_delay=8, i_max=1.5)
+    gains = {"lambda1": 20.0, "lambda2": 0.5, "k": 1.5, "mbar": 0.0004, "delay": 8}
+    d, what = ffwd.device_design(dev)
+    assert d == ffwd.default_design("tdesmc", gains, 1.5) and "mbar 0.0004" in what
+    assert d.clip_a == pytest.approx(1.5 - ffwd.CLIP_MARGIN_A)
+    plant, seen = RigParams.from_file(), []
+
+    def choose(rig):
+        seen.append(rig)
+        return ffwd.default_design(rig.law, rig.gains, rig.i_max(), 0.15), []
+
+    monkeypatch.setattr(ffwd, "choose_design", choose)
+    d, what = ffwd.device_design(dev, plant, "mid")
+    (rig,) = seen
+    assert rig.params is plant and rig.trajectory == "mid" and rig.law == "tdesmc"
+    assert {k: rig.gains[k] for k in gains} == gains and rig.i_max() == 1.5
+    assert d == ffwd.default_design("tdesmc", rig.gains, 1.5, 0.15) and "plant model" in what
 
 
 def test_the_clip_holds_against_any_error():
@@ -191,13 +268,15 @@ def test_learn_on_a_device():
       "{tmp}/bad.csv"], 12, "bad.csv:2"),
     (["-d", "sim", "learn", "mid", "--runs", "2", "--out", "{tmp}/p.csv", "--start",
       "{tmp}/missing.csv"], 12, "missing.csv"),
+    (["-d", "sim", "learn", "mid", "--runs", "2", "--out", "{tmp}/p.csv", "--plant",
+      "{tmp}/bad.toml"], 12, "not a TOML plant file"),
 ])
 def test_feedforward_and_learn_refuse_bad_arguments(tmp_path, capsys, monkeypatch, args, code,
                                                    text):
     """Every bad argument or file: one line naming it, its documented exit code, no
     output file, and for learn no device opened (it is found before). In process, as
     the CLI's main. Mutations caught: --out checked only after the model ran, the start
-    profile loaded after the device opened, PlantFileError not mapped to 12."""
+    profile or the plant loaded after the device opened, PlantFileError not mapped to 12."""
     monkeypatch.setattr(session, "connect", lambda *a, **k: pytest.fail("device opened"))
     (tmp_path / "bad.toml").write_text("[plant\n")
     (tmp_path / "bad.csv").write_text("t,current\n0.000,7.5\n")

@@ -4,7 +4,7 @@ Copyright (C) 2026 smactl authors
 SPDX-License-Identifier: MIT
 
 Run: nice -n 10 .venv/bin/python benchmarks/studies/bench_ffwd.py [--json PATH]
-[--parts design shipped foreign] [--plants kp duhem tanaka mas] [--out DIR] [--ilc-runs 10].
+[--parts design anatomy shipped foreign] [--plants kp duhem tanaka mas] [--out DIR] [--ilc-runs 10].
 
 shipped (in-process, closed_loop.run, seconds): per speed the default law, the paper
 preset, and the feed-forward law (smactl.study.ffwd.FFWD_TDESMC) with the profile
@@ -23,7 +23,13 @@ speed from no profile, on mid continued with the load (the plant's --load server
 run 6. Errors are theta_d minus the plant's true angle (the server's truth record).
 
 design: choose_design's grid on the shipped model, the score of every candidate.
-docs/studies/2026-12-25-feedforward-ilc.md quotes it.
+
+anatomy (in-process, about a minute): why the update is PI-type. The feed-forward law's
+error without a profile on 8 noise seeds split into what repeats (the seeds' mean) and
+what does not; the error's answer to a 0.05 A profile step at a third of mid (per A, the
+mean over 6 seeds of the difference to the same seed without the step); and ILC from no
+profile, 10 runs, P-type (T_I = 0) against the default design on 5 seed sequences, with
+and without the load from run 6. docs/studies/2026-12-25-feedforward-ilc.md quotes these.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ import json
 import pathlib
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 from smactl.device import api
@@ -105,6 +112,47 @@ def design_grid() -> dict:
         design, scores = ffwd.choose_design(rig, runs=10, seed=LEARN_SEED)
         out[speed] = {"chosen": design.describe(),
                       "scores": [{k: v for k, v in s.items() if k != "design"} for s in scores]}
+    return out
+
+
+ANATOMY_SEEDS, STEP_SEEDS, ILC_SEQUENCES = range(1, 9), range(1, 7), (1, 11, 21, 31, 41)
+STEP_A, STEP_AFTER_S = 0.05, (0.1, 0.2, 0.5, 1.0, 1.5, 2.0, 3.0)
+
+
+def anatomy() -> dict:
+    params = RigParams.from_file()
+    out: dict = {"split": {}, "ilc": {}}
+    for speed in SPEEDS:
+        rig = ffwd.ModelRig(speed, params, "tdesmc", ffwd.FFWD_TDESMC)
+        errors = np.array([r["theta_ref"] - r["theta_true"]
+                           for r in (rig.run(None, s) for s in ANATOMY_SEEDS)])
+        mean = errors.mean(axis=0)
+        n = len(ANATOMY_SEEDS)
+        out["split"][speed] = {
+            "rms_deg": round(float(np.sqrt(np.mean(errors ** 2))), 4),
+            "repeating_deg": round(float(np.sqrt(np.mean(mean ** 2))), 4),
+            "not_repeating_deg": round(float(np.sqrt(np.mean((errors - mean) ** 2) * n
+                                                     / (n - 1))), 4)}
+        pi = ffwd.default_design("tdesmc", ffwd.FFWD_TDESMC, rig.i_max())
+        for name, design in (("p_type", replace(pi, integral_s=0.0)), ("pi_type", pi)):
+            for load in (False, True):
+                ratios = []
+                for seed in ILC_SEQUENCES:
+                    learner, _ = ffwd.learn_on_model(
+                        rig, design, 10, seed, patience=None,
+                        load_after_run=LOAD_AFTER_RUN if load else None)
+                    ratios.append(learner.history[-1] / learner.history[0])
+                out["ilc"][f"{speed}{':load' if load else ''} {name}"] = {
+                    "run10_over_run1_mean": round(float(np.mean(ratios)), 2),
+                    "run10_over_run1_max": round(float(np.max(ratios)), 2)}
+    rig = ffwd.ModelRig("mid", params, "tdesmc", ffwd.FFWD_TDESMC)
+    ticks, at = rig.ticks(), rig.ticks() // 3
+    step = ffwd.profile_of(np.where(np.arange(ticks) >= at, STEP_A, 0.0))
+    answers = [((r["theta_ref"] - r["theta_true"]) - (b["theta_ref"] - b["theta_true"])) / STEP_A
+               for r, b in ((rig.run(step, s), rig.run(None, s)) for s in STEP_SEEDS)]
+    answer = np.mean(answers, axis=0)
+    out["step_deg_per_A"] = {f"{t:g} s": round(float(answer[at + round(t * 1000)]), 3)
+                             for t in STEP_AFTER_S}
     return out
 
 
@@ -342,7 +390,7 @@ def print_foreign(rows: list[dict]) -> list[str]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--parts", nargs="+", choices=("design", "shipped", "foreign",
+    ap.add_argument("--parts", nargs="+", choices=("design", "anatomy", "shipped", "foreign",
                                                    "foreign-default"),
                     default=["shipped", "foreign"])
     ap.add_argument("--plants", nargs="+", choices=MODELS, default=list(MODELS))
@@ -359,6 +407,9 @@ def main() -> int:
             print(f"design, {speed}: chosen {g['chosen']}")
             for s in sorted(g["scores"], key=lambda s: s["score"])[:5]:
                 print(f"   {s}")
+    if "anatomy" in args.parts:
+        a = report.add("anatomy", anatomy(), show=False)
+        print(json.dumps(a, indent=1), flush=True)
     if "shipped" in args.parts:
         s = report.add("shipped", shipped(args.ilc_runs), show=False)
         print("\n".join(print_shipped(s)), flush=True)

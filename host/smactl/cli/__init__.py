@@ -431,6 +431,9 @@ def _feedforward_commands(sub, add) -> None:
                                        "`smactl feedforward`; default: none)")
     learn.add_argument("--settle", type=_settle, default=15.0,
                        help="hold the start before each run [s] (default: %(default)s)")
+    learn.add_argument("--plant", help="plant file (e.g. from `smactl fit`) to choose the "
+                                       "learning gain, lead, Q-filter and integral time on "
+                                       "(default: a share of the law's gain)")
     learn.add_argument("--all-runs", action="store_true",
                        help="do not stop when the RMS stops improving")
     learn.set_defaults(log=None)  # the runs are recorded by the learner, not logged

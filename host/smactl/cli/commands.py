@@ -449,10 +449,11 @@ def learn(args: argparse.Namespace) -> int:
 
     ffwd.check_out(args.out)
     start = Profile.load(args.start) if args.start else None
+    plant = ffwd.load_plant(args.plant) if args.plant else None
     with _running_session(args) as running:
         dev = running.dev
         _warn_no_watchdog(dev)
-        design, law = ffwd.device_design(dev)
+        design, law = ffwd.device_design(dev, plant, args.trajectory)
         print(f"learning {args.trajectory} on {args.device} ({law}): {design.describe()}",
               file=sys.stderr)
         learner = ffwd.learn_on_device(

@@ -7,20 +7,26 @@ One engine (Learner) for both paths: on the plant model in-process through
 closed_loop.run(ffwd=) (model_profile, `smactl feedforward`), and on a device through
 Device.run(ffwd=) (learn_on_device, `smactl -d DEV learn`). Each run j plays profile f_j
 beside the feedback law, which always runs; from its error e_j = theta_d - theta the next
-profile is the Arimoto-type P-type update with a zero-phase Q-filter (Bristow, Tharayil &
-Alleyne, IEEE Control Systems 26(3), 2006):
+profile is a PI-type update with a zero-phase Q-filter (Bristow, Tharayil & Alleyne, IEEE
+Control Systems 26(3), 2006):
 
-    f_{j+1}(t) = clip(Q[f_j(t) + L e_j(t + lead)], -clip_a, clip_a)
+    f_{j+1}(t) = clip(Q[f_j(t) + L (e_j(t + lead) + I[e_j](t + lead) / T_I)], -clip_a, clip_a)
 
 Q is a Butterworth low-pass run forwards and backwards (scipy.signal.filtfilt: no phase),
 L [A/deg] a share of the law's proportional gain near e = 0 (the profile's current meets
 the law's feedback: the error's response to it is about 1/K_P of it), lead a few ticks of
-the loop's delay. The law's output limit clamps the sum to [0, i_max]; the clip keeps the
-profile itself within i_max less a margin. docs/feedforward.md says why and how well.
+the loop's delay. I is a leaky running integral [deg s]: the TDE takes a lasting profile
+step back within a second or two, so the error answers the profile like a high-pass with
+that washout time, and the integral term with T_I near it is that high-pass's inverse
+(T_I = 0: the P-type update). The law's output limit clamps the sum to [0, i_max]; the
+clip keeps the profile itself within i_max less a margin. docs/feedforward.md says why and
+how well.
 """
 
 from __future__ import annotations
 
+import copy
+import itertools
 import math
 import os
 import sys
@@ -28,7 +34,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.signal import butter, filtfilt
+from scipy.signal import butter, filtfilt, lfilter
 
 from smactl.sim import closed_loop
 from smactl.sim.plant import RigParams
@@ -38,12 +44,16 @@ from smactl.wire.fixedpoint import CTRL_RATE_HZ
 KNOT_TICKS = 16
 Q_ORDER = 2
 CLIP_MARGIN_A = 0.1
-# The learning gain as a share of the law's proportional gain, the lead and the
-# Q-filter's cutoff: the defaults, and the candidates choose_design tries on the model.
-GAIN_SHARE, LEAD_S, CUTOFF_HZ = 0.25, 0.02, 1.0
-GAIN_SHARES = (0.12, 0.25, 0.5)
-LEADS_S = (0.0, 0.02, 0.05)
+# The learning gain as a share of the law's proportional gain, the lead, the Q-filter's
+# cutoff and the integral time: the defaults, and the candidates choose_design tries.
+GAIN_SHARE, LEAD_S, CUTOFF_HZ, INTEGRAL_S = 0.25, 0.1, 1.0, 1.0
+GAIN_SHARES = (0.15, 0.25, 0.5)
+LEADS_S = (0.02, 0.1)
 CUTOFFS_HZ = (0.5, 1.0, 2.0)
+INTEGRALS_S = (0.0, 1.0, 2.0)
+# The integral term forgets with this time constant: a profile the TDE would cancel
+# anyway is not summed up over a long run.
+INTEGRAL_LEAK_S = 30.0
 DESIGN_RUNS = 6        # runs of each candidate design on the model
 # Stopping rule: a run improves when its RMS is below (1 - MIN_IMPROVEMENT) times the
 # best so far; learning stops after PATIENCE runs in a row that do not.
@@ -57,6 +67,8 @@ ROLLBACK, GAIN_FLOOR = 1.1, 0.25
 # MODEL_REPEATS runs on other noise seeds (a profile that is good on average, not on one
 # seed's stick-slip), and its patience: a model run costs nothing, so noise may be waited out.
 MODEL_RUNS, MODEL_REPEATS, MODEL_PATIENCE = 30, 3, 8
+# Without the safeguard every model update takes the full step: a smaller share of K_P.
+MODEL_GAIN_SHARE = 0.15
 MODEL_SEED = 101       # model runs use seeds from here: seed 1 stays the evaluation's
 # The feed-forward law (docs/feedforward.md): the default TDE-HTSMC with m-bar halved.
 # With the profile carrying the current the feedback needs less gain, and the halved
@@ -78,13 +90,15 @@ def proportional_gain(law: str, gains: Mapping[str, float] | None = None) -> flo
 
 @dataclass(frozen=True)
 class Design:
-    """The update's parameters: L [A/deg], lead [ticks], Q's cutoff [Hz], the clip [A]."""
+    """The update's parameters: L [A/deg], lead [ticks], Q's cutoff [Hz], the clip [A],
+    the integral time T_I [s] (0: P-type)."""
 
     gain: float
     lead_ticks: int
     cutoff_hz: float
     clip_a: float = KNOT_MAX_A - CLIP_MARGIN_A
     knot_ticks: int = KNOT_TICKS
+    integral_s: float = 0.0
 
     def __post_init__(self):
         if not (math.isfinite(self.gain) and self.gain > 0):
@@ -95,18 +109,24 @@ class Design:
             raise ValueError(f"Q cutoff {self.cutoff_hz!r} Hz outside (0, {CTRL_RATE_HZ / 2:g})")
         if not 0 < self.clip_a <= KNOT_MAX_A:
             raise ValueError(f"clip {self.clip_a!r} A outside (0, {KNOT_MAX_A:g}]")
+        if not (math.isfinite(self.integral_s) and self.integral_s >= 0):
+            raise ValueError(f"integral time {self.integral_s!r} s must be 0 or positive")
 
     def describe(self) -> str:
-        return (f"L {self.gain:.3g} A/deg, lead {self.lead_ticks} ticks, Q {self.cutoff_hz:g} Hz "
-                f"(Butterworth order {Q_ORDER}, zero-phase), clip +-{self.clip_a:g} A")
+        integral = (f"T_I {self.integral_s:g} s (leak {INTEGRAL_LEAK_S:g} s)"
+                    if self.integral_s else "no integral term")
+        return (f"L {self.gain:.3g} A/deg, {integral}, lead {self.lead_ticks} ticks, "
+                f"Q {self.cutoff_hz:g} Hz (Butterworth order {Q_ORDER}, zero-phase), "
+                f"clip +-{self.clip_a:g} A")
 
 
 def default_design(law: str, gains: Mapping[str, float] | None, i_max: float,
                    gain_share: float = GAIN_SHARE, lead_s: float = LEAD_S,
-                   cutoff_hz: float = CUTOFF_HZ) -> Design:
+                   cutoff_hz: float = CUTOFF_HZ, integral_s: float = INTEGRAL_S) -> Design:
     """A design from the law alone: L a share of its proportional gain."""
     return Design(gain_share * proportional_gain(law, gains), round(lead_s * CTRL_RATE_HZ),
-                  cutoff_hz, max(min(i_max, KNOT_MAX_A) - CLIP_MARGIN_A, CLIP_MARGIN_A))
+                  cutoff_hz, max(min(i_max, KNOT_MAX_A) - CLIP_MARGIN_A, CLIP_MARGIN_A),
+                  integral_s=integral_s)
 
 
 def q_filter(x: np.ndarray, cutoff_hz: float) -> np.ndarray:
@@ -115,10 +135,18 @@ def q_filter(x: np.ndarray, cutoff_hz: float) -> np.ndarray:
     return filtfilt(b, a, x, padtype="odd", padlen=min(x.size - 1, 3 * max(a.size, b.size)))
 
 
+def leaky_integral(x: np.ndarray, leak_s: float = INTEGRAL_LEAK_S) -> np.ndarray:
+    """The running integral of x per tick [x s], forgetting with time constant leak_s."""
+    dt = 1.0 / CTRL_RATE_HZ
+    return lfilter([dt], [1.0, -math.exp(-dt / leak_s)], x)
+
+
 def update(profile: np.ndarray, error: np.ndarray, design: Design) -> np.ndarray:
     """The next per-tick profile [A] from this one and its run's error [deg]."""
     lead = min(design.lead_ticks, error.size - 1)
     ahead = np.concatenate([error[lead:], np.full(lead, error[-1])])
+    if design.integral_s:
+        ahead = ahead + leaky_integral(ahead) / design.integral_s
     return np.clip(q_filter(profile + design.gain * ahead, design.cutoff_hz),
                    -design.clip_a, design.clip_a)
 
@@ -217,11 +245,17 @@ class ModelRig:
     params: RigParams
     law: str = "tdesmc"
     gains: Mapping[str, float] | None = None
+    settle_s: float = closed_loop.SETTLE_S
 
     def run(self, ffwd: Profile | None, seed: int, load: bool = False) -> dict:
+        """One run; load: the wire carries the load test's added load from the settle
+        on, as a device's wire does once it is loaded (not a load step at tick 0)."""
+        params = self.params
+        if load:
+            params = copy.deepcopy(params)
+            params.update(load=params.added_load())
         return closed_loop.run(self.law, self.gains, self.trajectory, seed=seed,
-                               params=self.params, ffwd=ffwd,
-                               load_change_tick=0 if load else None)
+                               params=params, ffwd=ffwd, settle_s=self.settle_s)
 
     def ticks(self) -> int:
         return int(closed_loop.loop_config(self.law, self.gains, self.trajectory,
@@ -262,18 +296,18 @@ def learn_on_model(rig: ModelRig, design: Design, runs: int, seed: int = MODEL_S
 
 def choose_design(rig: ModelRig, runs: int = DESIGN_RUNS, seed: int = MODEL_SEED,
                   shares: Sequence[float] = GAIN_SHARES, leads_s: Sequence[float] = LEADS_S,
-                  cutoffs_hz: Sequence[float] = CUTOFFS_HZ) -> tuple[Design, list[dict]]:
+                  cutoffs_hz: Sequence[float] = CUTOFFS_HZ,
+                  integrals_s: Sequence[float] = INTEGRALS_S) -> tuple[Design, list[dict]]:
     """The design with the lowest mean RMS over the last two of `runs` model runs, of
-    every share x lead x cutoff; and each candidate's score."""
+    every share x lead x cutoff x integral time; and each candidate's score."""
     scores = []
-    for share in shares:
-        for lead in leads_s:
-            for cutoff in cutoffs_hz:
-                design = default_design(rig.law, rig.gains, rig.i_max(), share, lead, cutoff)
-                learner, _ = learn_on_model(rig, design, runs, seed, patience=None)
-                scores.append({"gain_share": share, "lead_s": lead, "cutoff_hz": cutoff,
-                               "design": design,
-                               "score": float(np.mean(learner.history[-2:]))})
+    for share, lead, cutoff, integral in itertools.product(shares, leads_s, cutoffs_hz,
+                                                           integrals_s):
+        design = default_design(rig.law, rig.gains, rig.i_max(), share, lead, cutoff, integral)
+        learner, _ = learn_on_model(rig, design, runs, seed, patience=None)
+        scores.append({"gain_share": share, "lead_s": lead, "cutoff_hz": cutoff,
+                       "integral_s": integral, "design": design,
+                       "score": float(np.mean(learner.history[-2:]))})
     best = min(scores, key=lambda s: s["score"])
     return best["design"], scores
 
@@ -285,8 +319,9 @@ def model_profile(rig: ModelRig, runs: int = MODEL_RUNS, design: Design | None =
     the model (default_design for the law unless a design is given), MODEL_REPEATS runs
     an update, at most runs updates; the best update's profile. No safeguard: the model
     does not change, and the mean of MODEL_REPEATS runs is steady enough to take every
-    step at the full gain. The report has the design and the mean RMS per update."""
-    design = design or default_design(rig.law, rig.gains, rig.i_max())
+    step at the full gain (MODEL_GAIN_SHARE of K_P). The report has the design and the
+    mean RMS per update."""
+    design = design or default_design(rig.law, rig.gains, rig.i_max(), MODEL_GAIN_SHARE)
     learner, stats = learn_on_model(rig, design, runs, seed, repeats=MODEL_REPEATS,
                                     rollback=None, progress=progress)
     return learner.best(), {"design": design, "rms_per_run": learner.history,
@@ -463,10 +498,16 @@ def feedforward_main(args) -> int:
     return 0
 
 
-def device_design(dev) -> tuple[Design, str]:
-    """The default design for the law the device runs (its own gains and i_max), and a
-    line naming that law."""
+def device_design(dev, plant: RigParams | None = None,
+                  trajectory: str | None = None) -> tuple[Design, str]:
+    """The design for the law the device runs (its own gains and i_max), and a line naming
+    that law: default_design, or with a plant model the one choose_design finds for
+    trajectory on it (the device's law gains, the firmware's defaults for the rest)."""
     law = str(dev.params.get("law"))
+    if law not in closed_loop.LAWS:
+        from smactl.wire.errors import UsageError
+
+        raise UsageError(f"learn needs a feedback law (tdesmc, pid, lsmc); the device runs {law}")
     if law == "pid":
         gains = {"kp": dev.params.get("pid_kp")}
         what = f"pid, kp {gains['kp']:.4g} A/deg"
@@ -474,8 +515,10 @@ def device_design(dev) -> tuple[Design, str]:
         gains = {name: dev.params.get(name) for name in ("lambda1", "lambda2", "k", "mbar")}
         gains["delay"] = dev.params.get("est_delay")
         what = f"{law}, mbar {gains['mbar']:.6g}"
-    if law not in closed_loop.LAWS:
-        from smactl.wire.errors import UsageError
-
-        raise UsageError(f"learn needs a feedback law (tdesmc, pid, lsmc); the device runs {law}")
-    return default_design(law, gains, float(dev.params.get("i_max"))), what
+    i_max = float(dev.params.get("i_max"))
+    if plant is None:
+        return default_design(law, gains, i_max), what
+    rig = ModelRig(trajectory, plant, law,
+                   {**closed_loop.DEFAULT_GAINS[law], **gains, "u_max": i_max})
+    design, _scores = choose_design(rig)
+    return design, f"{what}; the design chosen on the plant model"
