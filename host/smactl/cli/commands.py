@@ -453,6 +453,8 @@ def learn(args: argparse.Namespace) -> int:
     with _running_session(args) as running:
         dev = running.dev
         _warn_no_watchdog(dev)
+        if plant is not None:
+            print(f"choosing the update's design on {args.plant} ...", file=sys.stderr)
         design, law = ffwd.device_design(dev, plant, args.trajectory)
         print(f"learning {args.trajectory} on {args.device} ({law}): {design.describe()}",
               file=sys.stderr)
