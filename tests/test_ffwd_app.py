@@ -133,22 +133,53 @@ def test_a_stream_plays_the_profile_from_its_first_setpoint(dev):
     assert any(f.tick < first for f in frames if f.raw["state"] == RUNNING)
 
 
-def test_hold_plays_the_first_knot_and_open_loop_none(dev):
-    """hold: the first knot (the loop settles with it); openloop: no profile, the host's
-    current alone. Mutations caught: the player returning 0 in hold, the open-loop path
-    adding the profile."""
+def test_hold_and_open_loop_play_no_profile(dev):
+    """hold with ffwd on and a profile loaded: ffwd 0 and u 0 (the PID's zero gains), not
+    the first knot; openloop: no profile, the host's current alone. Mutations caught: the
+    player's mode test dropped (the first knot in hold), the open-loop path adding the
+    profile."""
     dev.load(PROFILE)
     dev.set("ffwd", "on")
     start_running(dev)
     frames = [f for f in dev.ticks(60) if f.raw["state"] == RUNNING]
-    assert {f.raw["ffwd"] for f in frames} == {int(PROFILE.knots[0]) * 8}
-    assert {f.raw["u"] for f in frames} == {int(PROFILE.knots[0]) * 8}
+    assert frames and {(f.raw["ffwd"], f.raw["u"]) for f in frames} == {(0, 0)}
     dev.set("mode", "openloop")
     dev.command("set_current", current=p.to_q16(0.25))
     dev.drain()
     frames = dev.ticks(20)
     assert {f.raw["ffwd"] for f in frames} == {0}
     assert {f.raw["u"] for f in frames} == {p.to_q16(0.25)}
+
+
+def hold_run(d: Gated, ticks: int) -> list:
+    """(u, ffwd) of the first running ticks of a hold 1 deg above the gate's angle, from
+    a fresh start (arm, run), then disarmed."""
+    d.command("hold", angle=p.to_q16(ANGLE + 1))
+    start_running(d)
+    frames = [f for f in d.ticks(ticks + 20) if f.raw["state"] == RUNNING]
+    d.command("disarm")
+    d.drain()
+    assert len(frames) >= ticks
+    return [(f.raw["u"], f.raw["ffwd"]) for f in frames[:ticks]]
+
+
+@pytest.mark.parametrize("law", ["tdesmc", "pid"])
+def test_a_hold_with_ffwd_on_is_the_hold_without_it_to_the_bit(dev, law):
+    """The default law (and the default PID) holding 1 deg off the measured angle, so
+    that u moves: with ffwd on and a profile of 0.5..1.5 A loaded, every tick's u is
+    the same, bit for bit, as with ffwd off, and ffwd reads 0 in the hold. Mutation
+    caught: ffwd_play_current without its mode test (the first knot, 0.5 A, added to u
+    whenever reference_elapsed finds no timed reference)."""
+    for name, value in (("law", law), ("pid_kp", 3.968), ("pid_ki", 0.15788),
+                        ("pid_kd", 0.15948), ("slew_max", 0.02)):
+        dev.set(name, value)
+    dev.load(Profile.from_amps(np.linspace(0.5, 1.5, 20), 16))
+    without = hold_run(dev, 300)
+    dev.set("ffwd", "on")
+    with_profile = hold_run(dev, 300)
+    assert len({u for u, _ in without}) > 10  # the law acts
+    assert with_profile == without
+    assert {ffwd for _, ffwd in with_profile} == {0}
 
 
 def test_the_output_limit_applies_to_the_profile(dev):
@@ -169,9 +200,10 @@ def test_the_output_limit_applies_to_the_profile(dev):
 
 def test_stop_fault_and_a_mode_change_stop_the_playback(dev):
     """Stopped or faulted nothing plays (ffwd 0 with u); a new run plays from the
-    profile's start again, in step with the restarted trajectory; a change to hold holds
-    the first knot. Mutations caught: SIG_FFWD reporting the last value while stopped,
-    the playback not restarting with reference_start (the run's second start)."""
+    profile's start again, in step with the restarted trajectory; a change to hold plays
+    none. Mutations caught: SIG_FFWD reporting the last value while stopped,
+    the playback not restarting with reference_start (the run's second start), a hold
+    after a trajectory playing the first knot."""
     dev.set("mode", "traj")
     dev.command("traj_append", to=p.to_q16(ANGLE + 1), ticks=100)
     dev.load(PROFILE)
@@ -185,7 +217,7 @@ def test_stop_fault_and_a_mode_change_stop_the_playback(dev):
     check_plays(dev.ticks(60), PROFILE, start)
     dev.set("mode", "hold")
     dev.drain()
-    assert {f.raw["ffwd"] for f in dev.ticks(20)} == {int(PROFILE.knots[0]) * 8}
+    assert {f.raw["ffwd"] for f in dev.ticks(20)} == {0}
     dev.command("estop")
     dev.drain()
     faulted = dev.ticks(10)
@@ -193,7 +225,7 @@ def test_stop_fault_and_a_mode_change_stop_the_playback(dev):
 
 
 SWITCHES = {  # while running: what restarts the law from the last tick's angle and current
-    "mode": ("mode", "traj"),
+    "mode": ("mode", "traj"),  # from stream before its first setpoint (the first knot)
     "law": ("law", "lsmc"),
     "rebuild": ("lambda1", 20.0),  # a gain: the staged laws taken over at a tick's start
 }
@@ -202,8 +234,8 @@ SWITCHES = {  # while running: what restarts the law from the last tick's angle 
 @pytest.mark.parametrize("switch", list(SWITCHES))
 def test_a_restart_of_the_law_under_the_profile_is_bumpless(dev, switch):
     """The TDE laws at rest under a constant 0.5 A profile (the angle on its setpoint, the
-    current steady): a mode change (hold to traj, as Device.run switches after the
-    settle), a law switch and a rebuild each restart the law from the applied current
+    current steady; mode stream before its first setpoint, which holds the angle): a
+    mode change (stream to traj), a law switch and a rebuild each restart the law from the applied current
     with the profile's share kept out of the TDE, so u stays as it was to the bit. Mutations
     caught: control_start not handing the laws the last tick's profile current (u climbs
     by the slew limit for est_delay ticks: the profile counted twice), the period record
@@ -214,6 +246,7 @@ def test_a_restart_of_the_law_under_the_profile_is_bumpless(dev, switch):
     knot = KNOT_SCALE // 2
     dev.load(Profile(np.array([knot, knot], dtype=np.int16), 16))
     dev.set("ffwd", "on")
+    dev.set("mode", "stream")
     start_running(dev)
     steady = {f.raw["u"] for f in dev.ticks(100)[-20:]}
     assert len(steady) == 1 and steady != {0}

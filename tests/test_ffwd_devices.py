@@ -84,10 +84,11 @@ def paced():
 
 
 def test_run_plays_the_profile_in_step_and_switches_it_back_off(paced):
-    """Device.run(ffwd=): the first knot while the start settles, then the profile from
-    the trajectory's first tick, tick for tick; ffwd is off again afterwards. Mutations
-    caught: _feedforward not switching ffwd on (nothing plays), the restore dropped
-    (ffwd stays on)."""
+    """Device.run(ffwd=): the first knot while the start settles (in mode stream before
+    its first setpoint: a hold plays no profile), then the profile from the trajectory's
+    first tick, tick for tick; ffwd is off again afterwards. Mutations caught:
+    _feedforward not switching ffwd on (nothing plays), the restore dropped (ffwd stays
+    on), the settle left in mode hold (no first knot)."""
     dev, rec = paced
     profile = Profile.from_amps(np.linspace(0.1, 0.6, 60), 16)
     r = dev.run(MOVES, settle_s=0.3, ffwd=profile)
@@ -96,8 +97,7 @@ def test_run_plays_the_profile_in_step_and_switches_it_back_off(paced):
     assert [t.raw["ffwd"] for t in window] == profile.at_ticks_q16(r.ticks).tolist()
     settling = [t for t in rec.by_tick.values()
                 if t.raw["state"] == RUNNING and api.ticks_until(t.tick, r.start_tick) > 0
-                and t.raw["mode"] == p.PARAMS["mode"].values.index("hold")
-                and t.raw["ffwd"] != 0]
+                and t.raw["mode"] == p.PARAMS["mode"].values.index("stream")]
     assert settling and {t.raw["ffwd"] for t in settling} == {int(profile.knots[0]) * 8}
 
 
@@ -110,8 +110,10 @@ def realtime():
 
 
 def test_stream_plays_the_profile_from_the_first_setpoint(realtime):
-    """Device.stream(ffwd=): the profile from the first setpoint's tick, ffwd off after.
-    Mutation caught: stream() not passing its profile on (nothing plays)."""
+    """Device.stream(ffwd=): the first knot while the first setpoint settles, then the
+    profile from the first setpoint's tick, ffwd off after. Mutations caught: stream()
+    not passing its profile on (nothing plays), the settle in mode hold (no first knot
+    but for the stream's lead)."""
     dev, rec = realtime
     profile = Profile.from_amps(np.linspace(0.6, 0.2, 40), 16)
     angles = list(20.0 + 2.0 * np.sin(np.linspace(0, np.pi, 700)))
@@ -119,6 +121,9 @@ def test_stream_plays_the_profile_from_the_first_setpoint(realtime):
     assert dev.params.get("ffwd") == "off"
     window = [rec.by_tick[api.tick_add(r.start_tick, k)] for k in range(r.ticks)]
     assert [t.raw["ffwd"] for t in window] == profile.at_ticks_q16(r.ticks).tolist()
+    settling = [t.raw["ffwd"] for t in rec.by_tick.values()
+                if t.raw["state"] == RUNNING and api.ticks_until(t.tick, r.start_tick) > 0]
+    assert settling.count(int(profile.knots[0]) * 8) > 150  # 0.2 s settle + 0.1 s lead
 
 
 def test_a_run_without_a_profile_plays_none_and_leaves_the_switch_as_found(paced):

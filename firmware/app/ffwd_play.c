@@ -40,7 +40,9 @@ static int playing(void)
 
 q16_t ffwd_play_current(const int32_t *v, uint32_t tick)
 {
-    if (v[P_FFWD] != FFWD_ON)
+    // A profile belongs to a timed reference: a hold is no trajectory's start, so the
+    // first knot would be a constant current the hold never asked for.
+    if (v[P_FFWD] != FFWD_ON || (v[P_MODE] != MODE_TRAJ && v[P_MODE] != MODE_STREAM))
         return 0;
     uint32_t elapsed, at = 0;
     if (reference_elapsed(v, tick, &elapsed) && elapsed > profile.hold_ticks)

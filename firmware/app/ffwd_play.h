@@ -11,9 +11,9 @@
 void ffwd_play_init(void);
 
 // The profile's current [A] at tick in a running closed-loop mode, under the parameter
-// values v, after reference_eval's of the same tick: 0 unless ffwd is on; else the
-// profile at the reference's elapsed ticks less hold_ticks (reference_elapsed), its
-// first knot before that and in mode hold. The tick.
+// values v, after reference_eval's of the same tick: 0 unless ffwd is on and the mode
+// is traj or stream (0 in mode hold); else the profile at the reference's elapsed ticks
+// less hold_ticks (reference_elapsed), its first knot before that. The tick.
 q16_t ffwd_play_current(const int32_t *v, uint32_t tick);
 
 #endif // ffwd_play.h

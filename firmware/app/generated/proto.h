@@ -13,7 +13,7 @@
 
 static const uint32_t FIRMWARE_VERSION = 256u; // 0.1.0
 static const uint16_t PROTOCOL_VERSION = 1u;
-static const uint32_t SCHEMA_HASH = 0xea19074bu;
+static const uint32_t SCHEMA_HASH = 0x97c22adbu;
 enum { FRAME_MAX = 250, DICT_CHUNK = 192, STREAM_MAX = 48, STREAM_BUFFER = 256, TRAJ_QUEUE = 8, FFWD_CHUNK = 120 };
 
 // CAN identifiers: id = node_id << CAN_CMD_BITS | cmd.
@@ -284,8 +284,8 @@ extern const struct param_def param_table[PARAM_COUNT];
 // Index of the parameter with this id, or -1.
 int param_find(uint16_t id);
 
-extern const uint8_t dictionary[21953];
-enum { DICTIONARY_LEN = 21953 };
+extern const uint8_t dictionary[21944];
+enum { DICTIONARY_LEN = 21944 };
 
 // Reply under construction: the reply_* encoders fill buf and set len.
 struct reply {

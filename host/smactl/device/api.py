@@ -586,6 +586,12 @@ class Device:
                 if self.params.get("ffwd") != before:
                     self.params.set("ffwd", before)
 
+    def _settle_with_first_knot(self) -> None:
+        """Mode stream, which holds the hold setpoint until its first setpoint comes: the
+        same reference as the hold, but a timed mode, so a profile plays its first knot
+        while the loop settles (mode hold plays none)."""
+        self.params.set("mode", "stream")
+
     def run(self, trajectory: str | Sequence[tuple[float, float]], start: float | None = None,
             settle_s: float = 3.0, ffwd: Profile | None = None) -> RunResult:
         """Play a trajectory and return when it has finished (the loop keeps holding).
@@ -617,6 +623,8 @@ class Device:
                 self.link.command("traj_append", to=p.to_q16(to), ticks=round(seconds * 1000))
         ticks = self.link.command("traj_start")["ticks"]
         with self._feedforward(ffwd):
+            if ffwd is not None:
+                self._settle_with_first_knot()
             self.keepalive(settle_s)
             begin = tick_add(self.link.set("mode", "traj"), 1)  # playback starts on the next tick
             self._note_write("mode", "traj")
@@ -648,8 +656,8 @@ class Device:
             raise ValueError("no setpoints")
         self.hold(part[0])
         with self._feedforward(ffwd):
+            self._settle_with_first_knot()
             self.keepalive(settle_s)
-            self.params.set("mode", "stream")
             begin = next_tick = tick_add(self.status()["tick"], STREAM_LEAD_TICKS)
             count, last = 0, part[0]
             while part:
