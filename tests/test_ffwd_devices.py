@@ -139,10 +139,12 @@ def test_a_run_without_a_profile_plays_none_and_leaves_the_switch_as_found(paced
     assert {t.raw["ffwd"] for t in window} == {0}
 
 
-def test_a_cancelled_run_leaves_the_switch_off(paced):
-    """cancel() (the CLI's SIGINT) mid-trajectory: CancelledError, and ffwd is off.
-    Mutation caught: the restore after the yield instead of in a finally."""
+def test_a_cancelled_run_leaves_the_switch_off_and_the_gains_as_found(paced):
+    """cancel() (the CLI's SIGINT) mid-trajectory of a profile with its own m-bar:
+    CancelledError, ffwd is off and the device's m-bar back. Mutations caught: the
+    restore of ffwd or of the gains after the yield instead of in a finally."""
     dev, _ = paced
+    mbar = dev.params.get("mbar")
     seen: list[int] = []
 
     def cancel_once_playing(t: p.Telemetry) -> None:
@@ -151,10 +153,12 @@ def test_a_cancelled_run_leaves_the_switch_off(paced):
             dev.cancel("test")
 
     dev.subscribe(cancel_once_playing)
+    profile = Profile(Profile.from_amps([0.3, 0.4, 0.5], 16).knots, 16, "tdesmc",
+                      {"mbar": mbar / 2})
     with pytest.raises(api.CancelledError):
-        dev.run(MOVES, settle_s=0.2, ffwd=Profile.from_amps([0.3, 0.4, 0.5], 16))
+        dev.run(MOVES, settle_s=0.2, ffwd=profile)
     dev.cancelled = None
-    assert seen and dev.params.get("ffwd") == "off"
+    assert seen and dev.params.get("ffwd") == "off" and dev.params.get("mbar") == mbar
 
 
 def test_an_i2t_fault_mid_run_stops_the_current_and_leaves_the_switch_off(paced):

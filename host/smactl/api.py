@@ -34,6 +34,7 @@ from smactl.device.api import (  # noqa: F401  (re-exported: the public names)
     ParamValueError,
     PortBusyError,
     Profile,
+    ProfileLawError,
     RunResult,
     SmactlError,
     SubscriberError,

@@ -324,6 +324,20 @@ def _read_profile(args: argparse.Namespace):
     return Profile.load(args.ffwd)
 
 
+def _say_profile_gains(ffwd, changes: dict) -> None:
+    """One line on stderr naming the gains a profile that carries its own plays with
+    (changes: Device.profile_gain_changes); nothing for a profile without them."""
+    if ffwd is None or ffwd.law is None:
+        return
+    if changes:
+        shown = ", ".join(f"{name} = {new:.9g} (the device's {old:.9g})"
+                          for name, (old, new) in changes.items())
+        print(f"the profile's {ffwd.law} gains for this run: {shown}; put back after",
+              file=sys.stderr)
+    else:
+        print(f"the profile's law ({ffwd.law}) and gains are the device's", file=sys.stderr)
+
+
 def _with_profile(ffwd) -> str:
     """What the summary line adds for a run with a feed-forward profile."""
     return "" if ffwd is None else \
@@ -336,6 +350,7 @@ def run(args: argparse.Namespace) -> int:
     ffwd = _read_profile(args)
     with _running_session(args) as running:
         _warn_no_watchdog(running.dev)
+        _say_profile_gains(ffwd, running.dev.profile_gain_changes(ffwd))
         r = running.dev.run(trajectory, start=args.start, settle_s=args.settle, ffwd=ffwd)
         print(f"played {r.ticks} ticks from device tick {r.start_tick}{_with_profile(ffwd)}")
     return 0
@@ -348,6 +363,7 @@ def stream(args: argparse.Namespace) -> int:
         dev = running.dev
         _warn_no_watchdog(dev)
         dev.check_stroke(low, high)
+        _say_profile_gains(ffwd, dev.profile_gain_changes(ffwd))
         r = dev.stream((raw / p.Q16 for raw in setpoints), settle_s=args.settle, ffwd=ffwd)
         print(f"streamed {r.ticks} setpoints from device tick {r.start_tick}"
               f"{_with_profile(ffwd)}")
@@ -452,17 +468,21 @@ def learn(args: argparse.Namespace) -> int:
     with _running_session(args) as running:
         dev = running.dev
         _warn_no_watchdog(dev)
-        design, law = ffwd.device_design(dev)
-        print(f"learning {args.trajectory} on {args.device} ({law}): {design.describe()}",
-              file=sys.stderr)
-        learner = ffwd.learn_on_device(
-            dev, args.trajectory, args.runs, design, args.settle, start,
-            cancelled=lambda: bool(session.signals_received), patience=None if args.all_runs else ffwd.PATIENCE,
-            progress=lambda j, run: print(f"run {j + 1:2d}: RMS {run.rms:.4f} deg (measured "
-                                          f"angle), max |u| {run.max_u:.3f} A", flush=True))
+        # Every run learns with the gains --start was learned with, if it carries them.
+        with dev.profile_gains_applied(start) as changes:
+            _say_profile_gains(start, changes)
+            design, law = ffwd.device_design(dev)
+            print(f"learning {args.trajectory} on {args.device} ({law}): {design.describe()}",
+                  file=sys.stderr)
+            learner = ffwd.learn_on_device(
+                dev, args.trajectory, args.runs, design, args.settle, start,
+                cancelled=lambda: bool(session.signals_received), patience=None if args.all_runs else ffwd.PATIENCE,
+                progress=lambda j, run: print(f"run {j + 1:2d}: RMS {run.rms:.4f} deg (measured "
+                                              f"angle), max |u| {run.max_u:.3f} A", flush=True))
+            best = ffwd.with_device_law(learner.best(), dev)  # the law and gains it ran with
     if session.signals_received:
         return 0  # stopped between runs: nothing written; run_deferred exits 128 + N
-    ffwd.write_profile(learner.best(), args.out)
+    ffwd.write_profile(best, args.out)
     h = learner.history
     why = "stopped improving" if learner.done else f"{len(h)} runs"
     print(f"best: run {learner.best_run + 1} of {len(h)} ({why}), RMS {learner.best_rms:.4f} "

@@ -109,6 +109,13 @@ class OverriddenError(SmactlError):
 WATCHED = ("state", "mode", "law")  # what Device.watch compares at every status check
 
 
+class ProfileLawError(SmactlError):
+    """A feed-forward profile learned for another law than the device runs; refused
+    before anything was written."""
+
+    exit_code = 10
+
+
 def _allowed(q: p.Param) -> str:
     return "|".join(q.values) if q.type == "enum" else f"[{q.min:g}, {q.max:g}] {q.unit}".rstrip()
 
@@ -586,6 +593,43 @@ class Device:
                 if self.params.get("ffwd") != before:
                     self.params.set("ffwd", before)
 
+    def profile_gain_changes(self, profile: Profile | None) -> dict:
+        """The gains profile was learned with that differ from the device's (at the
+        parameter's resolution), name -> (the device's value, the profile's); {} for None
+        or a profile without them. ProfileLawError when the profile is for another law
+        than the device runs. Reads only."""
+        if profile is None or profile.law is None:
+            return {}
+        law = self.params.get("law")
+        if law != profile.law:
+            raise ProfileLawError(f"the feed-forward profile was learned with law "
+                                  f"{profile.law}; the device runs {law} (params set "
+                                  f"law={profile.law}, or a profile learned with {law})")
+        changes = {}
+        for name, value in profile.gains.items():
+            now, q = self.params.get(name), param_named(name)
+            if q.to_raw(now) != q.to_raw(value):
+                changes[name] = (now, value)
+        return changes
+
+    @contextlib.contextmanager
+    def profile_gains_applied(self, profile: Profile | None):
+        """Inside, the device runs with the gains profile was learned with: those that
+        differ (profile_gain_changes, yielded; ProfileLawError before anything is written)
+        are written, and put back as found on every path out (a vanished device keeps
+        what it has)."""
+        changes = self.profile_gain_changes(profile)
+        written: list[str] = []
+        try:
+            for name, (_, value) in changes.items():
+                self.params.set(name, value)
+                written.append(name)
+            yield changes
+        finally:
+            for name in reversed(written):
+                with contextlib.suppress(SmactlError, LinkError, DeviceError):
+                    self.params.set(name, changes[name][0])
+
     def _settle_with_first_knot(self) -> None:
         """Mode stream, which holds the hold setpoint until its first setpoint comes: the
         same reference as the hold, but a timed mode, so a profile plays its first knot
@@ -600,7 +644,9 @@ class Device:
         the schema's traj_queue, played from start [deg]. The loop first holds the start for settle_s.
         ffwd, a feed-forward profile (smactl.wire.ffwd), plays for this run only: its
         first knot while the loop holds the start, its tick 0 at the trajectory's start;
-        the parameter ffwd is put back on every path (without one, no profile plays).
+        the parameter ffwd is put back on every path (without one, no profile plays). A
+        profile with a law: ProfileLawError before anything moves if the device runs
+        another, else its gains for this run (profile_gains_applied).
         """
         self._need_serial("trajectories")
         _check_profile(ffwd)
@@ -614,24 +660,27 @@ class Device:
             check_moves(trajectory)
             targets = [to for to, _ in trajectory]
             self.check_stroke(min(start, *targets), max(start, *targets))
-        self.hold(start, settle_s=0.0)
-        self.link.command("traj_clear")
-        if preset:
-            self.link.command("traj_preset", speed=p.PAPER_PRESETS[trajectory])
-        else:
-            for to, seconds in trajectory:
-                self.link.command("traj_append", to=p.to_q16(to), ticks=round(seconds * 1000))
-        ticks = self.link.command("traj_start")["ticks"]
-        with self._feedforward(ffwd):
-            if ffwd is not None:
-                self._settle_with_first_knot()
-            self.keepalive(settle_s)
-            begin = tick_add(self.link.set("mode", "traj"), 1)  # playback starts on the next tick
-            self._note_write("mode", "traj")
-            end = tick_add(begin, ticks)
-            self.keepalive(ticks / 1000 + 5.0, until=lambda st: ticks_until(st["tick"], end) <= 0)
-        self.link.hold(start if preset else float(trajectory[-1][0]))  # where playback ended
-        self.params.set("mode", "hold")
+        with self.profile_gains_applied(ffwd):
+            self.hold(start, settle_s=0.0)
+            self.link.command("traj_clear")
+            if preset:
+                self.link.command("traj_preset", speed=p.PAPER_PRESETS[trajectory])
+            else:
+                for to, seconds in trajectory:
+                    self.link.command("traj_append", to=p.to_q16(to),
+                                      ticks=round(seconds * 1000))
+            ticks = self.link.command("traj_start")["ticks"]
+            with self._feedforward(ffwd):
+                if ffwd is not None:
+                    self._settle_with_first_knot()
+                self.keepalive(settle_s)
+                begin = tick_add(self.link.set("mode", "traj"), 1)  # playback: the next tick
+                self._note_write("mode", "traj")
+                end = tick_add(begin, ticks)
+                self.keepalive(ticks / 1000 + 5.0,
+                               until=lambda st: ticks_until(st["tick"], end) <= 0)
+            self.link.hold(start if preset else float(trajectory[-1][0]))  # where it ended
+            self.params.set("mode", "hold")
         return RunResult(begin, ticks)
 
     def stream(self, angles: Iterable[float], settle_s: float = 1.0,
@@ -642,7 +691,7 @@ class Device:
         is checked against the stroke before anything moves; an iterator is checked by
         the device, chunk by chunk (check_stroke() it first if you can). ffwd plays as
         for run(): its first knot while the loop holds the first setpoint, its tick 0 at
-        the first setpoint's tick."""
+        the first setpoint's tick, its law checked and its gains for this stream."""
         self._need_serial("streams")
         _check_profile(ffwd)
         if isinstance(angles, Sequence):
@@ -654,28 +703,37 @@ class Device:
         part = list(islice(source, chunk))
         if not part:
             raise ValueError("no setpoints")
-        self.hold(part[0])
-        with self._feedforward(ffwd):
-            self._settle_with_first_knot()
-            self.keepalive(settle_s)
-            begin = next_tick = tick_add(self.status()["tick"], STREAM_LEAD_TICKS)
-            count, last = 0, part[0]
-            while part:
-                free = self.link.command("stream", start_tick=next_tick,
-                                         angles=[p.to_q16(a) for a in part])["free"]
-                next_tick = tick_add(next_tick, len(part))
-                count, last = count + len(part), part[-1]
-                while free < chunk:  # the device buffer is full: wait while it plays
-                    time.sleep(chunk / 2000)
-                    st = self._checked_status()
-                    free = p.SCHEMA["protocol"]["stream_buffer"] - \
-                        (ticks_until(st["tick"], next_tick) - 1)
-                part = list(islice(source, chunk))
-            drain_s = 5.0 + STREAM_LEAD_TICKS / 1000 + p.SCHEMA["protocol"]["stream_buffer"] / 1000
-            self.keepalive(drain_s, until=lambda st: ticks_until(st["tick"], next_tick) <= 0)
-        self.link.hold(last)
-        self.params.set("mode", "hold")
+        with self.profile_gains_applied(ffwd):
+            self.hold(part[0])
+            with self._feedforward(ffwd):
+                self._settle_with_first_knot()
+                self.keepalive(settle_s)
+                begin, count, last = self._stream_from(part, source)
+            self.link.hold(last)
+            self.params.set("mode", "hold")
         return RunResult(begin, count)
+
+    def _stream_from(self, part: list, source: Iterator[float]) -> tuple[int, int, float]:
+        """Stream part, then the rest of source, in chunks with the device's flow control
+        from STREAM_LEAD_TICKS ahead, and wait until the last has played; the first
+        setpoint's tick, the count and the last setpoint."""
+        chunk = p.SCHEMA["protocol"]["stream_max"]
+        begin = next_tick = tick_add(self.status()["tick"], STREAM_LEAD_TICKS)
+        count, last = 0, part[0]
+        while part:
+            free = self.link.command("stream", start_tick=next_tick,
+                                     angles=[p.to_q16(a) for a in part])["free"]
+            next_tick = tick_add(next_tick, len(part))
+            count, last = count + len(part), part[-1]
+            while free < chunk:  # the device buffer is full: wait while it plays
+                time.sleep(chunk / 2000)
+                st = self._checked_status()
+                free = p.SCHEMA["protocol"]["stream_buffer"] - \
+                    (ticks_until(st["tick"], next_tick) - 1)
+            part = list(islice(source, chunk))
+        drain_s = 5.0 + STREAM_LEAD_TICKS / 1000 + p.SCHEMA["protocol"]["stream_buffer"] / 1000
+        self.keepalive(drain_s, until=lambda st: ticks_until(st["tick"], next_tick) <= 0)
+        return begin, count, last
 
     def _need_serial(self, what: str) -> None:
         """UnsupportedError before anything moves on a link without `what`."""
@@ -782,6 +840,7 @@ __all__ = [
     "Params",
     "PortBusyError",
     "Profile",
+    "ProfileLawError",
     "RunResult",
     "SmactlError",
     "SubscriberError",

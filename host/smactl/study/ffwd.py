@@ -32,7 +32,7 @@ from scipy.signal import butter, filtfilt
 
 from smactl.sim import closed_loop
 from smactl.sim.plant import RigParams
-from smactl.wire.ffwd import CAPACITY, KNOT_MAX_A, Profile
+from smactl.wire.ffwd import CAPACITY, KNOT_MAX_A, LAW_GAINS, Profile
 from smactl.wire.fixedpoint import CTRL_RATE_HZ
 
 KNOT_TICKS = 16
@@ -406,6 +406,22 @@ def check_out(path: str) -> None:
         raise BadInputError(f"--out {path}: cannot create a file in {where}")
 
 
+def model_law_gains(law: str, gains: Mapping[str, float], params: RigParams) -> dict:
+    """law's gains (LAW_GAINS) as the device parameters that run it as
+    closed_loop.run(law, gains) on the plant params does: what a model profile is for."""
+    from smactl.study.via_sitl import firmware_params
+
+    values = firmware_params(law, gains, params)
+    return {name: values[name] for name in LAW_GAINS[law]}
+
+
+def with_device_law(profile: Profile, dev) -> Profile:
+    """profile carrying the law the device runs and that law's gains as the device has
+    them now: what a run on it used."""
+    law = str(dev.params.get("law"))
+    return replace(profile, law=law, gains={name: dev.params.get(name) for name in LAW_GAINS[law]})
+
+
 def write_profile(profile: Profile, path: str) -> None:
     """profile as path, written beside it and renamed over it once complete."""
     from smactl.device.api import write_file_atomic
@@ -454,6 +470,7 @@ def feedforward_main(args) -> int:
                                     progress=lambda j, r: updates.append(float(np.max(r["u"]))))
     for j, (rms, max_u) in enumerate(zip(report["rms_per_run"], updates, strict=True)):
         report_line(j, rms, max_u, sys.stderr)
+    profile = replace(profile, law=args.law, gains=model_law_gains(args.law, gains, params))
     write_profile(profile, args.out)
     law = f"{args.law}" + (f" with mbar = {gains['mbar']:.6g}" if "mbar" in gains else "")
     h = report["rms_per_run"]

@@ -9,18 +9,25 @@ is held while the run settles. at_ticks() mirrors ffwd_at() in integers, so that
 profile computed here plays on the device to the last Q16.16 bit
 (tests/test_ffwd_core.py checks it against the C). The CSV form is `t,current`: the
 knots' times in seconds from 0, evenly 16 or 32 ms apart, and their currents in A.
+
+A profile is for the law and gains it was learned with: it may carry them (law, gains:
+device parameter names to values), written as `# law=NAME` and `# NAME=VALUE` lines
+before the header; Device.run/stream then refuse another law and play it with its gains.
 """
 
 from __future__ import annotations
 
 import csv
+import math
 import os
-from collections.abc import Iterator
-from dataclasses import dataclass
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
 from smactl.wire import strict
+from smactl.wire.codec import PARAMS
 from smactl.wire.errors import BadInputError
 
 KNOT_FRAC_BITS = 13                   # a knot is Q2.13 [A]: FFWD_KNOT_FRAC_BITS
@@ -30,6 +37,16 @@ CAPACITY = 4096                       # FFWD_CAPACITY: 65 s at 16 ms, 131 s at 3
 KNOT_TICKS = (16, 32)                 # 1 << FFWD_SHIFT_MIN .. 1 << FFWD_SHIFT_MAX
 CSV_HEADER = ("t", "current")
 _Q16_PER_KNOT = 1 << (16 - KNOT_FRAC_BITS)
+LAW_KEY = "law"
+# The runtime parameters each law's step reads (firmware/app/control.c, build): a
+# profile's gains. The measurement chain (prefilter, est_delay) and the limits are the
+# device's, not the profile's, and cannot change while a run holds.
+LAW_GAINS = {
+    "tdesmc": ("lambda1", "lambda2", "k", "mbar", "eta_alpha", "hold_band", "ff_current",
+               "ff_velocity", "ff_lead", "ivf_gain"),
+    "lsmc": ("lsmc_lambda", "lambda2", "mbar", "eta_alpha"),
+    "pid": ("pid_kp", "pid_ki", "pid_kd", "pid_deriv_alpha"),
+}
 
 
 def _check_knot_ticks(knot_ticks: int) -> int:
@@ -51,13 +68,39 @@ def _check_amps(amps) -> np.ndarray:
     return values
 
 
+def check_law(law: str) -> str:
+    """law if it is one of the device's (the parameter law's values), else ValueError."""
+    if law not in PARAMS[LAW_KEY].values:
+        raise ValueError(f"law {law!r} is not one of {'|'.join(PARAMS[LAW_KEY].values)}")
+    return law
+
+
+def check_gain(law: str, name: str, value: float) -> float:
+    """value as the gain name of law: one of LAW_GAINS[law], a finite number within the
+    parameter's range; ValueError otherwise."""
+    if name not in LAW_GAINS[law]:
+        raise ValueError(f"{name} is not a gain of {law} (its gains: "
+                         f"{', '.join(LAW_GAINS[law])})")
+    q = PARAMS[name]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(value):
+        raise ValueError(f"{name} = {value!r} is not a finite number")
+    if not q.min <= value <= q.max:
+        raise ValueError(f"{name} = {value:g} outside [{q.min:g}, {q.max:g}] {q.unit}".rstrip())
+    return float(value)
+
+
 @dataclass(frozen=True, eq=False)
 class Profile:
     """A feed-forward current profile: knots (int16, 1/8192 A, read-only) every
-    knot_ticks (16 or 32) ticks. Build it with from_amps or from_ticks."""
+    knot_ticks (16 or 32) ticks. Build it with from_amps or from_ticks. law and gains
+    (device parameter names of LAW_GAINS[law] to values, read-only) say what it was
+    learned with, when known; gains need the law."""
 
     knots: np.ndarray
     knot_ticks: int = 16
+    law: str | None = None
+    gains: Mapping[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         knots = np.asarray(self.knots)
@@ -68,6 +111,11 @@ class Profile:
         knots.flags.writeable = False
         object.__setattr__(self, "knots", knots)
         object.__setattr__(self, "knot_ticks", _check_knot_ticks(self.knot_ticks))
+        if self.law is None and self.gains:
+            raise ValueError("gains need the law they are gains of")
+        law = None if self.law is None else check_law(self.law)
+        gains = {name: check_gain(law, name, v) for name, v in dict(self.gains).items()}
+        object.__setattr__(self, "gains", MappingProxyType(gains))
 
     @classmethod
     def from_amps(cls, amps_at_knots, knot_ticks: int = 16) -> Profile:
@@ -120,14 +168,20 @@ class Profile:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Profile):
             return NotImplemented
-        return self.knot_ticks == other.knot_ticks and np.array_equal(self.knots, other.knots)
+        return (self.knot_ticks == other.knot_ticks and np.array_equal(self.knots, other.knots)
+                and self.law == other.law and dict(self.gains) == dict(other.gains))
 
     def __hash__(self) -> int:
-        return hash((self.knot_ticks, self.knots.tobytes()))
+        return hash((self.knot_ticks, self.knots.tobytes(), self.law,
+                     tuple(sorted(self.gains.items()))))
 
     def to_csv(self) -> str:
-        """The profile as CSV text (t,current; exact: a knot is a short binary fraction)."""
-        rows = [",".join(CSV_HEADER)]
+        """The profile as CSV text: `# law=NAME` and a `# NAME=VALUE` line per gain when
+        it has them (values exact: repr), then t,current (exact: a knot is a short
+        binary fraction)."""
+        rows = [] if self.law is None else [f"# {LAW_KEY}={self.law}"]
+        rows += [f"# {name}={value!r}" for name, value in self.gains.items()]
+        rows += [",".join(CSV_HEADER)]
         rows += [f"{k * self.knot_ticks / 1000:.3f},{a!r}"
                  for k, a in enumerate(self.amps.tolist())]
         return "\n".join(rows) + "\n"
@@ -141,10 +195,17 @@ class Profile:
     def load(cls, path: str | os.PathLike) -> Profile:
         """The profile in a CSV file as save() writes it; BadInputError naming the file
         and line for a wrong header, a row of other than two numbers, a non-finite or
-        out-of-range current, or times other than 0, dt, 2 dt... with dt 16 or 32 ms.
-        A one-knot file is a constant, read as knot_ticks 16."""
+        out-of-range current, or times other than 0, dt, 2 dt... with dt 16 or 32 ms;
+        before the header, for a `# KEY=VALUE` line other than a law of the device's or
+        one of its gains, finite and within the parameter's range, each once (other
+        comments are skipped). A one-knot file is a constant, read as knot_ticks 16."""
         times, amps = [], []
-        for line, cells in _rows(path):
+        metadata: dict[str, tuple[int, str]] = {}
+        law, gains = None, {}
+        for line, cells in _rows(path, metadata):
+            if cells is None:  # the header: the lines before it are read
+                law, gains = _metadata(path, metadata)
+                continue
             if len(cells) != 2:
                 raise BadInputError(f"{path}:{line}: want t,current, not {len(cells)} cells")
             values = []
@@ -173,17 +234,54 @@ class Profile:
             amps.append(current)
         if not amps:
             raise BadInputError(f"{path}: no knots")
-        return cls.from_amps(amps, dt_ms if len(amps) > 1 else KNOT_TICKS[0])
+        profile = cls.from_amps(amps, dt_ms if len(amps) > 1 else KNOT_TICKS[0])
+        return cls(profile.knots, profile.knot_ticks, law, gains)
 
 
-def _rows(path: str | os.PathLike) -> Iterator[tuple[int, list[str]]]:
-    """(line number, cells) of the data rows after the t,current header; blank rows and
-    # comments skipped; BadInputError for a file that is not text CSV or has no header."""
+def _metadata(path, metadata: dict[str, tuple[int, str]]) -> tuple[str | None, dict]:
+    """The law and gains of the `# KEY=VALUE` lines (key: (line, value text));
+    BadInputError naming the file and the line of the first that breaks a rule."""
+    law = None
+    if LAW_KEY in metadata:
+        line, text = metadata[LAW_KEY]
+        try:
+            law = check_law(text)
+        except ValueError as exc:
+            raise BadInputError(f"{path}:{line}: {exc}") from None
+    gains = {}
+    for name, (line, text) in metadata.items():
+        if name == LAW_KEY:
+            continue
+        if all(name not in g for g in LAW_GAINS.values()):
+            raise BadInputError(f"{path}:{line}: unknown key {name!r} (want {LAW_KEY} or a "
+                                "law's gain)")
+        if law is None:
+            raise BadInputError(f"{path}:{line}: {name} needs a `# {LAW_KEY}=...` line")
+        try:
+            value = strict.finite(text)
+        except ValueError:
+            raise BadInputError(f"{path}:{line}: {name} {text!r} is not a finite number") \
+                from None
+        try:
+            gains[name] = check_gain(law, name, value)
+        except ValueError as exc:
+            raise BadInputError(f"{path}:{line}: {exc}") from None
+    return law, gains
+
+
+def _rows(path: str | os.PathLike,
+          metadata: dict[str, tuple[int, str]]) -> Iterator[tuple[int, list[str] | None]]:
+    """(line number, cells) of the data rows after the t,current header, and (its line,
+    None) for the header itself; blank rows and # comments skipped; a comment KEY=VALUE
+    before the header goes to metadata as KEY: (line, VALUE). BadInputError for a file
+    that is not text CSV, has no header or a key twice."""
     try:
         with open(path, newline="") as f:
             reader = csv.reader(f)
             header = None
             for cells in reader:
+                if cells and cells[0].startswith("#") and header is None:
+                    _metadata_line(path, reader.line_num, ",".join(cells), metadata)
                 if not cells or not any(c.strip() for c in cells) or cells[0].startswith("#"):
                     continue
                 cells = [c.strip() for c in cells]
@@ -192,9 +290,22 @@ def _rows(path: str | os.PathLike) -> Iterator[tuple[int, list[str]]]:
                     if tuple(cells) != CSV_HEADER:
                         raise BadInputError(f"{path}:{reader.line_num}: the header must be "
                                             f"{','.join(CSV_HEADER)}, not {','.join(cells)!r}")
+                    yield reader.line_num, None
                     continue
                 yield reader.line_num, cells
     except OSError as exc:
         raise BadInputError(f"{path}: cannot read ({exc.strerror})") from None
     except (UnicodeDecodeError, csv.Error) as exc:
         raise BadInputError(f"{path}: not a CSV text file ({exc})") from None
+
+
+def _metadata_line(path, line: int, text: str, metadata: dict[str, tuple[int, str]]) -> None:
+    """A comment line before the header: KEY=VALUE into metadata, other text ignored."""
+    key, sep, value = text[1:].partition("=")
+    if not sep:
+        return
+    key = key.strip()
+    if key in metadata:
+        raise BadInputError(f"{path}:{line}: {key} given twice (first on line "
+                            f"{metadata[key][0]})")
+    metadata[key] = (line, value.strip())
