@@ -24,7 +24,9 @@ from smactl.device.signals import STOP_SIGNALS
 from smactl.wire import codec as p
 
 # mode tells which reference produced theta_d (e.g. a stream that ran dry holds its last).
-LOG_SIGNALS = ("theta_d", "theta", "theta_raw", "e", "u", "state", "mode", "fault")
+# ffwd, the feed-forward profile's current (0 without one), is the device's last bit:
+# its column comes after the others, so readers by position keep theirs.
+LOG_SIGNALS = ("theta_d", "theta", "theta_raw", "e", "u", "state", "mode", "fault", "ffwd")
 END_WAIT_S = 1.0  # longest wait for the record of the last command's tick
 # What a command changes for its own duration and puts back (restoring).
 TELEMETRY_PARAMS = ("telem_signals", "telem_decimation", "can_telem_ms")
