@@ -351,7 +351,7 @@ def plot(path: pathlib.Path, report: dict) -> None:
     ax_i.set(xlabel="current [A]", ylabel="angle [deg]", title="angle vs current")
     for ax in (ax_t, ax_i):
         ax.grid(True)
-        ax.legend()
+        ax.legend(loc="upper left")  # "best" searches every point: slow on a long log
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
